@@ -1,0 +1,1 @@
+"""lta_estimator."""

@@ -1,0 +1,43 @@
+"""Batched arrays that cross the backend boundary: sensor data sigma and simulator truth.
+
+Every field is shaped (N, ...) for N robots; a node uses N = 1. Orders as in
+``lta_sim.constants`` (legs FL, FR, RL, RR; joints hip, thigh, calf).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class SensorData:
+    """sigma (paper, Policy Training): what a real A1 measures."""
+
+    gyro: np.ndarray            # (N, 3) base angular velocity, body frame [rad/s]
+    accelerometer: np.ndarray   # (N, 3) specific force, body frame [m/s^2]
+    q: np.ndarray               # (N, 12) joint positions [rad]
+    q_dot: np.ndarray           # (N, 12) joint velocities [rad/s]
+    tau: np.ndarray             # (N, 12) applied joint torques [N m]
+    foot_force: np.ndarray      # (N, 4) normal contact force per foot [N]
+
+
+@dataclass
+class GroundTruth:
+    """Simulator truth: for the no-estimator ablation, rewards, evaluation and replay."""
+
+    base_position: np.ndarray       # (N, 3) world frame [m]
+    base_quaternion: np.ndarray     # (N, 4) w, x, y, z; world <- body
+    base_linear_velocity: np.ndarray    # (N, 3) world frame [m/s]
+    base_linear_velocity_body: np.ndarray  # (N, 3) body frame [m/s]
+    base_angular_velocity: np.ndarray   # (N, 3) body frame [rad/s]
+    gravity_body: np.ndarray        # (N, 3) unit world z axis in the body frame
+    base_height: np.ndarray         # (N,) above the terrain directly below the base [m]
+    foot_position: np.ndarray       # (N, 4, 3) world frame [m]
+    foot_velocity: np.ndarray       # (N, 4, 3) world frame [m/s]
+    foot_contact: np.ndarray        # (N, 4) bool
+    qpos: np.ndarray                # (N, nq) MuJoCo qpos
+    qvel: np.ndarray                # (N, nv) MuJoCo qvel
+    fallen: np.ndarray              # (N,) bool, base too low or too tilted
+    time: np.ndarray                # (N,) simulated time since reset [s]
