@@ -1,0 +1,157 @@
+"""Bag tools for LTA's MCAP recordings (the pip wheels have no ``ros2 bag``).
+
+    python -m lta_bringup.bag info FILE
+    python -m lta_bringup.bag echo FILE --topic T [--limit N]
+
+Both read files that a crash left without a summary: the complete chunks are streamed and the
+truncated tail is reported, not fatal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import struct
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mcap.exceptions import McapError
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+
+
+@dataclass
+class TopicStats:
+    type_name: str
+    count: int = 0
+    first_ns: int | None = None
+    last_ns: int | None = None
+
+
+@dataclass
+class BagContents:
+    topics: dict[str, TopicStats] = field(default_factory=dict)
+    truncated: str | None = None  # why reading stopped early, if it did
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.count for t in self.topics.values())
+
+    @property
+    def span_ns(self) -> tuple[int, int] | None:
+        times = [t for s in self.topics.values() for t in (s.first_ns, s.last_ns) if t is not None]
+        return (min(times), max(times)) if times else None
+
+
+class RecordStream:
+    """Streams (schema, channel, message) from an MCAP, complete or cut short by a crash."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.truncated: str | None = None
+
+    def messages(self) -> Iterator[tuple[Schema | None, Channel, Message]]:
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
+        with open(self.path, "rb") as stream:
+            try:
+                for record in StreamReader(stream, validate_crcs=True).records:
+                    if isinstance(record, Schema):
+                        schemas[record.id] = record
+                    elif isinstance(record, Channel):
+                        channels[record.id] = record
+                    elif isinstance(record, Message):
+                        channel = channels[record.channel_id]
+                        yield schemas.get(channel.schema_id), channel, record
+            except (McapError, ValueError, KeyError, struct.error) as error:
+                self.truncated = f"{type(error).__name__} {error}".strip()
+
+
+def read_contents(path: Path) -> BagContents:
+    stream = RecordStream(path)
+    contents = BagContents()
+    for schema, channel, message in stream.messages():
+        stats = contents.topics.setdefault(
+            channel.topic, TopicStats(schema.name if schema else "?")
+        )
+        stats.count += 1
+        stats.first_ns = message.log_time if stats.first_ns is None else min(stats.first_ns, message.log_time)
+        stats.last_ns = message.log_time if stats.last_ns is None else max(stats.last_ns, message.log_time)
+    contents.truncated = stream.truncated
+    return contents
+
+
+def format_info(path: Path, contents: BagContents) -> str:
+    lines = [f"file:      {path} ({path.stat().st_size / 1e6:.2f} MB)"]
+    span = contents.span_ns
+    duration = (span[1] - span[0]) / 1e9 if span else 0.0
+    lines.append(f"duration:  {duration:.3f} s")
+    lines.append(f"messages:  {contents.message_count}")
+    if contents.truncated:
+        lines.append(f"truncated: yes, the file ends inside a record ({contents.truncated}); "
+                     "complete chunks were read")
+    lines.append(f"topics:    {len(contents.topics)}")
+    width = max((len(t) for t in contents.topics), default=5)
+    for topic, stats in sorted(contents.topics.items()):
+        span_s = ((stats.last_ns or 0) - (stats.first_ns or 0)) / 1e9
+        rate = (stats.count - 1) / span_s if stats.count > 1 and span_s > 0 else 0.0
+        lines.append(f"  {topic:<{width}}  {stats.count:>8} msgs  {rate:8.1f} Hz  {stats.type_name}")
+    return "\n".join(lines)
+
+
+def echo(path: Path, topic: str, limit: int | None, out=None) -> int:
+    out = out or sys.stdout
+    from mcap_ros2.decoder import DecoderFactory
+
+    factory = DecoderFactory()
+    decoders = {}
+    shown = 0
+    stream = RecordStream(path)
+    for schema, channel, message in stream.messages():
+        if channel.topic != topic:
+            continue
+        if schema is None or not schema.data:
+            print(f"--- {message.log_time}: {len(message.data)} bytes (no definition recorded)", file=out)
+        else:
+            decoder = decoders.get(schema.id)
+            if decoder is None:
+                decoder = decoders[schema.id] = factory.decoder_for(channel.message_encoding, schema)
+            print(f"--- {message.log_time}", file=out)
+            print(decoder(message.data), file=out)
+        shown += 1
+        if limit is not None and shown >= limit:
+            break
+    if stream.truncated:
+        print(f"(file truncated: {stream.truncated})", file=sys.stderr)
+    return shown
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lta_bringup.bag", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    info_p = sub.add_parser("info", help="topics, types, message counts, rates and duration")
+    info_p.add_argument("file", type=Path)
+    echo_p = sub.add_parser("echo", help="print the decoded messages of one topic")
+    echo_p.add_argument("file", type=Path)
+    echo_p.add_argument("--topic", required=True, help="topic to print, e.g. /lta/sensor_state")
+    echo_p.add_argument("--limit", type=int, default=None, help="stop after N messages")
+    args = parser.parse_args(argv)
+
+    if not args.file.is_file():
+        parser.error(f"no such file: {args.file}")
+    if args.command == "info":
+        print(format_info(args.file, read_contents(args.file)))
+        return 0
+    contents = read_contents(args.file)
+    if args.topic not in contents.topics:
+        known = ", ".join(sorted(contents.topics)) or "none"
+        print(f"error: topic {args.topic} is not in {args.file} (topics: {known})", file=sys.stderr)
+        return 1
+    echo(args.file, args.topic, args.limit)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

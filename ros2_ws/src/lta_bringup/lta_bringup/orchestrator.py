@@ -1,0 +1,137 @@
+"""Starts node processes, waits until each is ready, relays their logs, stops them together.
+
+ROS-free process supervision used by ``lta_bringup.run``: each node is its own process; its
+output lines are prefixed with its name; the run ends on Ctrl-C, at the deadline, or as soon
+as any node exits, and then every process is stopped (SIGINT, then SIGTERM, then SIGKILL).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+from lta_sim.node_runtime import DISCOVERY_ENV, READY_LINE
+
+STOP_GRACE_S = 10.0
+
+
+@dataclass
+class NodeProcess:
+    """One node to run: its name in logs, the command, and whether it is stopped last."""
+
+    name: str
+    command: list[str]
+    stop_last: bool = False  # e.g. the recorder, so it hears the others' last messages
+    process: subprocess.Popen | None = None
+    ready: threading.Event = field(default_factory=threading.Event)
+
+
+class NodeDied(RuntimeError):
+    def __init__(self, name: str, code: int) -> None:
+        super().__init__(f"node '{name}' exited with code {code}")
+        self.name, self.code = name, code
+
+
+class Orchestrator:
+    def __init__(self, nodes: list[NodeProcess], out=None, ready_timeout_s: float = 60.0) -> None:
+        self.nodes = nodes
+        self.out = out or sys.stdout
+        self.ready_timeout_s = ready_timeout_s
+        self.print_lock = threading.Lock()
+        self.width = max(len(n.name) for n in nodes)
+
+    def log(self, name: str, line: str) -> None:
+        with self.print_lock:
+            print(f"[{name:<{self.width}}] {line}", file=self.out, flush=True)
+
+    def _relay(self, node: NodeProcess) -> None:
+        for raw in node.process.stdout:
+            line = raw.rstrip("\n")
+            if line == READY_LINE:
+                node.ready.set()
+                continue
+            self.log(node.name, line)
+
+    def start(self) -> None:
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        for key, value in DISCOVERY_ENV.items():
+            env.setdefault(key, value)
+        for node in self.nodes:
+            # A session of its own: a terminal's Ctrl-C reaches only us, and we stop the
+            # nodes in order.
+            node.process = subprocess.Popen(
+                node.command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                env=env, start_new_session=True, bufsize=1,
+            )
+            threading.Thread(target=self._relay, args=(node,), daemon=True).start()
+
+    def check_alive(self) -> None:
+        for node in self.nodes:
+            code = node.process.poll()
+            if code is not None:
+                raise NodeDied(node.name, code)
+
+    def wait_ready(self) -> None:
+        deadline = time.monotonic() + self.ready_timeout_s
+        while not all(n.ready.is_set() for n in self.nodes):
+            self.check_alive()
+            if time.monotonic() > deadline:
+                late = ", ".join(n.name for n in self.nodes if not n.ready.is_set())
+                raise TimeoutError(f"not ready after {self.ready_timeout_s:.0f} s: {late}")
+            time.sleep(0.05)
+
+    def supervise(self, duration_s: float | None) -> None:
+        """Return at the deadline (None: run until Ctrl-C); raise NodeDied if a node exits."""
+        deadline = None if duration_s is None else time.monotonic() + duration_s
+        while deadline is None or time.monotonic() < deadline:
+            self.check_alive()
+            time.sleep(0.05)
+
+    def stop(self) -> None:
+        first = [n for n in self.nodes if not n.stop_last]
+        last = [n for n in self.nodes if n.stop_last]
+        for group in (first, last):
+            self._stop_group(group)
+
+    def _stop_group(self, group: list[NodeProcess]) -> None:
+        running = [n for n in group if n.process and n.process.poll() is None]
+        for sig, grace in ((signal.SIGINT, STOP_GRACE_S), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            for node in running:
+                try:
+                    os.killpg(node.process.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + grace
+            while running and time.monotonic() < deadline:
+                running = [n for n in running if n.process.poll() is None]
+                time.sleep(0.02)
+            if not running:
+                return
+            names = ", ".join(n.name for n in running)
+            self.log("run", f"{names} still running after {sig.name}; escalating")
+
+    def run(self, duration_s: float | None) -> int:
+        """Start, wait for readiness, supervise, stop. Returns the process exit code."""
+        try:
+            self.start()
+            self.wait_ready()
+            self.log("run", f"all {len(self.nodes)} nodes ready: {', '.join(n.name for n in self.nodes)}")
+            self.supervise(duration_s)
+            self.log("run", f"duration of {duration_s:g} s reached; stopping")
+            return 0
+        except KeyboardInterrupt:
+            self.log("run", "interrupted; stopping")
+            return 0
+        except NodeDied as died:
+            self.log("run", f"error: {died}; stopping the others")
+            return 1
+        except TimeoutError as error:
+            self.log("run", f"error: {error}; stopping")
+            return 1
+        finally:
+            self.stop()

@@ -1,0 +1,158 @@
+"""Run the LTA stack: ``python -m lta_bringup.run sim [options]``.
+
+Starts every node of the stack as its own process, waits until each reports ready, prefixes
+each node's log lines with its name, records every topic to MCAP, and stops everything on
+Ctrl-C, at --duration, or as soon as any node dies (then it exits non-zero naming the node).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from lta_bringup.orchestrator import NodeProcess, Orchestrator
+from lta_sim import constants
+from lta_sim.terrain import TERRAINS
+
+LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
+MODES = ("lockstep", "realtime")
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """A node of the registry: the module whose main() runs it and how to build its parameters."""
+
+    module: str
+    help: str
+    stop_last: bool = False
+
+
+# The stack, in start order. Later issues add the estimator, scheduler and policies here.
+REGISTRY: dict[str, NodeSpec] = {
+    "bridge": NodeSpec("lta_sim.bridge_node", "MuJoCo A1 simulation: sensors out, joint commands in"),
+    "recorder": NodeSpec("lta_bringup.recorder", "MCAP recorder of every /lta topic, /cmd_vel and /clock",
+                         stop_last=True),
+}
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Bad input fails with one clear line (argparse's default adds the whole usage)."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's API
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineParser(
+        prog="python -m lta_bringup.run",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="nodes: " + "; ".join(f"{k} ({v.help})" for k, v in REGISTRY.items()),
+    )
+    parser.add_argument("target", choices=["sim"], help="what to run: 'sim' = the simulated A1")
+    parser.add_argument("--duration", type=positive_float, metavar="S",
+                        help="stop after S seconds of wall-clock time (default: run until Ctrl-C)")
+    rec = parser.add_mutually_exclusive_group()
+    rec.add_argument("--record", type=Path, metavar="PATH",
+                     help="MCAP file to record to (default: recordings/lta_<date>_<time>.mcap)")
+    rec.add_argument("--no-record", action="store_true", help="do not start the recorder")
+    parser.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="ROS log level of every node")
+    parser.add_argument("--nodes", metavar="A,B", help="run only these nodes of the registry (comma-separated)")
+    sim = parser.add_argument_group("simulation")
+    sim.add_argument("--terrain", choices=TERRAINS, default="flat", help="terrain to spawn on (default: flat)")
+    sim.add_argument("--seed", type=int, default=0, help="seed of terrain and initial state (default: 0)")
+    sim.add_argument("--mode", choices=MODES, default="lockstep",
+                     help="lockstep: advance one control period per received command (reproducible); "
+                          "realtime: wall clock, latest command, like hardware (default: lockstep)")
+    sim.add_argument("--control-rate", type=positive_float, default=1.0 / constants.CONTROL_DT, metavar="HZ",
+                     help=f"control (policy) rate (default: {1.0 / constants.CONTROL_DT:g})")
+    sim.add_argument("--physics-rate", type=positive_float, default=1.0 / constants.PHYSICS_DT, metavar="HZ",
+                     help=f"physics and PD rate, a multiple of the control rate (default: {1.0 / constants.PHYSICS_DT:g})")
+    return parser
+
+
+def selected_nodes(args: argparse.Namespace, parser: argparse.ArgumentParser) -> list[str]:
+    names = list(REGISTRY)
+    if args.nodes:
+        wanted = [n.strip() for n in args.nodes.split(",") if n.strip()]
+        unknown = [n for n in wanted if n not in REGISTRY]
+        if unknown:
+            parser.error(f"unknown node(s) {', '.join(unknown)}; known: {', '.join(REGISTRY)}")
+        names = [n for n in names if n in wanted]
+    if args.no_record and "recorder" in names:
+        names.remove("recorder")
+    return names
+
+
+def record_path(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Path:
+    path = args.record or Path("recordings") / time.strftime("lta_%Y%m%d_%H%M%S.mcap")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "ab"):
+            pass
+    except OSError as error:
+        parser.error(f"cannot write the recording {path}: {error.strerror}")
+    return path
+
+
+def node_parameters(name: str, args: argparse.Namespace, record: Path | None) -> dict[str, object]:
+    if name == "bridge":
+        return {
+            "terrain": args.terrain, "seed": args.seed, "mode": args.mode,
+            "control_rate": args.control_rate, "physics_rate": args.physics_rate,
+            # With no controller in the stack, the bridge holds the nominal stand pose itself.
+            "stand_without_commands": True,
+        }
+    if name == "recorder":
+        return {"path": str(record)}
+    return {}
+
+
+def ros_param(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+def node_command(name: str, args: argparse.Namespace, record: Path | None) -> list[str]:
+    command = [sys.executable, "-m", REGISTRY[name].module, "--ros-args", "--log-level", args.log_level]
+    for key, value in node_parameters(name, args, record).items():
+        command += ["-p", f"{key}:={ros_param(value)}"]
+    return command
+
+
+def _interrupt(signum, frame) -> None:
+    """`kill` and CI time-outs send SIGTERM: stop the nodes as on Ctrl-C."""
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    ratio = args.physics_rate / args.control_rate
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        parser.error(f"--physics-rate {args.physics_rate:g} is not a multiple of --control-rate {args.control_rate:g}")
+    names = selected_nodes(args, parser)
+    record = record_path(args, parser) if "recorder" in names else None
+
+    nodes = [NodeProcess(n, node_command(n, args, record), REGISTRY[n].stop_last) for n in names]
+    signal.signal(signal.SIGTERM, _interrupt)
+    code = Orchestrator(nodes).run(args.duration)
+    if record is not None:
+        print(f"[run] recording: {record}  (inspect: python -m lta_bringup.bag info {record})", flush=True)
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

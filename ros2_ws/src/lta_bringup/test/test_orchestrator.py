@@ -1,0 +1,72 @@
+"""The orchestrator starts nodes, relays their logs, and stops everything when one dies."""
+
+from __future__ import annotations
+
+import io
+import subprocess
+import sys
+
+from lta_bringup.orchestrator import NodeProcess, Orchestrator
+from lta_sim.node_runtime import READY_LINE
+
+
+def python_node(name: str, body: str, **kw) -> NodeProcess:
+    code = f"import sys, time\nprint({READY_LINE!r}, flush=True)\n{body}"
+    return NodeProcess(name, [sys.executable, "-c", code], **kw)
+
+
+def test_a_crashing_node_stops_the_run_with_its_name_and_code():
+    out = io.StringIO()
+    sleeper = python_node("sleeper", "print('hello', flush=True)\ntime.sleep(60)")
+    crasher = python_node("crasher", "time.sleep(0.5)\nsys.exit(3)")
+    code = Orchestrator([sleeper, crasher], out=out).run(duration_s=30)
+    log = out.getvalue()
+    assert code == 1
+    assert "node 'crasher' exited with code 3" in log
+    assert "[sleeper] hello" in log
+    assert sleeper.process.poll() is not None, "the surviving node was not stopped"
+
+
+def test_duration_ends_the_run_and_stops_nodes_last_ones_last():
+    out = io.StringIO()
+    first = python_node("first", "import signal\nsignal.signal(signal.SIGINT, lambda *a: (print('bye first', flush=True), sys.exit(0)))\ntime.sleep(60)")
+    last = python_node("last", "import signal\nsignal.signal(signal.SIGINT, lambda *a: (print('bye last', flush=True), sys.exit(0)))\ntime.sleep(60)", stop_last=True)
+    code = Orchestrator([last, first], out=out).run(duration_s=0.5)
+    log = out.getvalue()
+    assert code == 0
+    assert log.index("bye first") < log.index("bye last")
+
+
+def test_a_node_that_never_gets_ready_times_out():
+    out = io.StringIO()
+    stuck = NodeProcess("stuck", [sys.executable, "-c", "import time; time.sleep(60)"])
+    code = Orchestrator([stuck], out=out, ready_timeout_s=1.0).run(duration_s=5)
+    assert code == 1 and "not ready after 1 s: stuck" in out.getvalue()
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "lta_bringup.run", *args],
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_cli_rejects_bad_input_in_one_line_before_starting_anything(tmp_path):
+    for args, needle in [
+        (["sim", "--nodes", "bridge,teleportr"], "unknown node(s) teleportr"),
+        (["sim", "--record", "/proc/forbidden/x.mcap"], "cannot write the recording"),
+        (["sim", "--bogus"], "unrecognized arguments: --bogus"),
+        (["sim", "--terrain", "lava"], "invalid choice: 'lava'"),
+        (["sim", "--control-rate", "-5"], "must be > 0"),
+    ]:
+        result = run_cli(*args)
+        assert result.returncode == 2, args
+        assert needle in result.stderr, (args, result.stderr)
+        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+        assert result.stdout == ""  # nothing started
+
+
+def test_cli_help_explains_every_option():
+    result = run_cli("--help")
+    assert result.returncode == 0
+    for option in ("--duration", "--record", "--no-record", "--log-level", "--nodes", "--terrain",
+                   "--seed", "--mode", "--control-rate", "--physics-rate"):
+        assert option in result.stdout

@@ -1,0 +1,56 @@
+"""How every LTA node process starts, reports ready and stops.
+
+The orchestrator (``lta_bringup.run``) waits for ``READY_LINE`` on a node's stdout before it
+starts the clock of the run; lta_sim holds this because every other package depends on it.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Callable
+
+READY_LINE = "[lta] node ready"
+
+# Keep DDS discovery on this machine unless the user chose otherwise: the stack is one robot's
+# processes, and multicast beyond loopback is neither needed nor welcome on shared networks.
+DISCOVERY_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+
+class NodeConfigError(ValueError):
+    """A node's parameters are invalid: the process prints one line and exits with code 2."""
+
+
+def apply_discovery_defaults() -> None:
+    for key, value in DISCOVERY_ENV.items():
+        os.environ.setdefault(key, value)
+
+
+def run_node(make_node: Callable[[], "rclpy.node.Node"], args: list[str] | None = None) -> int:
+    """rclpy.init, build the node, announce readiness, spin until Ctrl-C or shutdown."""
+    apply_discovery_defaults()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = make_node()
+        except NodeConfigError as error:
+            print(f"error: {error}", file=sys.stderr, flush=True)
+            return 2
+        print(READY_LINE, flush=True)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
