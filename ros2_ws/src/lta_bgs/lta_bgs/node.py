@@ -1,0 +1,103 @@
+"""The gait scheduler node: RobotState + /cmd_vel + GaitCommand in, GaitReference out.
+
+One scheduler tick per RobotState (the estimator publishes one per control period), stamped
+with that state's stamp: the reference stays in step with sim time in lockstep and real time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import Twist
+from lta_msgs.msg import GaitCommand, GaitReference, RobotState
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from lta_bgs.gaits import NAMES, NUM_GAITS, STAND
+from lta_bgs.scheduler import BGSParams, GaitScheduler
+from lta_sim import constants
+from lta_sim.node_runtime import NodeConfigError, run_node
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def reference_msg(out, stamp) -> GaitReference:
+    msg = GaitReference()
+    msg.header.stamp = stamp
+    msg.header.frame_id = "base_yaw"
+    msg.contact_ref = [bool(c) for c in out.contact_ref[0]]
+    msg.foot_x_ref = out.p_x[0].astype(float)
+    msg.foot_y_ref = out.p_y[0].astype(float)
+    msg.foot_z_ref = out.p_z[0].astype(float)
+    msg.phase = out.phase[0].astype(float)
+    msg.gait = int(out.gait[0])
+    msg.target_gait = int(out.target_gait[0])
+    msg.in_transition = bool(out.in_transition[0])
+    msg.transition_progress = float(out.transition_progress[0])
+    msg.omega_stab = float(out.omega_stab[0])
+    return msg
+
+
+class GaitSchedulerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("lta_bgs")
+        control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
+        defaults = BGSParams()
+        max_command = self.declare_parameter("max_command", list(defaults.max_command)).value
+        if control_rate <= 0:
+            raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
+        try:
+            params = BGSParams(max_command=tuple(float(v) for v in max_command))
+        except ValueError as error:
+            raise NodeConfigError(f"bad scheduler parameters: {error}") from error
+        self.scheduler = GaitScheduler(1, 1.0 / control_rate, params)
+        self.v_cmd = np.zeros(3)
+        self.gait_request = STAND
+        self.reported: set[str] = set()  # problems already logged, so each is logged once per onset
+
+        self.pub = self.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
+        self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
+        self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
+        self.create_subscription(GaitCommand, "/lta/gait_command", self.on_gait, RELIABLE)
+
+    def on_cmd_vel(self, msg: Twist) -> None:
+        v = np.array([msg.linear.x, msg.linear.y, msg.angular.z])
+        if not np.all(np.isfinite(v)):
+            self.get_logger().warning(f"rejected /cmd_vel with NaN/inf {v.tolist()}; keeping {self.v_cmd.tolist()}")
+            return
+        self.v_cmd = v
+
+    def on_gait(self, msg: GaitCommand) -> None:
+        if msg.gait == GaitCommand.AUTO:
+            return  # AUTO releases an override at the gait selector; the scheduler keeps its gait
+        if msg.gait >= NUM_GAITS:
+            self.get_logger().warning(
+                f"rejected unknown gait id {msg.gait} (valid 0..{NUM_GAITS - 1} or AUTO); "
+                f"keeping {NAMES[self.gait_request]}")
+            return
+        self.gait_request = int(msg.gait)
+
+    def on_state(self, msg: RobotState) -> None:
+        out = self.scheduler.step(
+            v_cmd=self.v_cmd[None],
+            gait_request=np.array([self.gait_request]),
+            v_body=np.asarray(msg.v_body, dtype=float)[None],
+            omega_body=np.asarray(msg.omega_body, dtype=float)[None],
+            base_height=np.array([msg.base_height if math.isfinite(msg.base_height) else np.nan]),
+        )
+        self.report(out.diagnostics.messages())
+        self.pub.publish(reference_msg(out, msg.header.stamp))
+
+    def report(self, problems: list[str]) -> None:
+        for line in set(problems) - self.reported:
+            self.get_logger().warning(line)
+        self.reported = set(problems)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(GaitSchedulerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
