@@ -8,36 +8,19 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import Twist  # noqa: E402
 from lta_msgs.msg import GaitCommand, GaitReference, RobotState  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from lta_bgs.gaits import DUTY, TROT  # noqa: E402
 from lta_bgs.node import RELIABLE, GaitSchedulerNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
+from lta_sim.testing import in_process, spin_for, spin_until  # noqa: E402
 
 
-@pytest.fixture
-def nodes():
-    rclpy.init()
-    bgs, probe = GaitSchedulerNode(), rclpy.create_node("probe")
-    executor = SingleThreadedExecutor()
-    executor.add_node(bgs)
-    executor.add_node(probe)
-    yield bgs, probe, executor
-    bgs.destroy_node()
-    probe.destroy_node()
-    rclpy.try_shutdown()
+def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected():
+    with in_process(GaitSchedulerNode) as (executor, probe, bgs):
+        check_node(executor, probe, bgs)
 
 
-def spin_until(executor, predicate, limit=2000):
-    for _ in range(limit):
-        if predicate():
-            return
-        executor.spin_once(timeout_sec=0.01)
-    raise AssertionError("timed out")
-
-
-def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected(nodes):
-    bgs, probe, executor = nodes
+def check_node(executor, probe, bgs):
     refs: list[GaitReference] = []
     probe.create_subscription(GaitReference, "/lta/gait_reference", refs.append, RELIABLE)
     pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
@@ -49,8 +32,7 @@ def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected(nodes):
     cmd.linear.x = 0.5
     pub_cmd.publish(cmd)
     pub_gait.publish(GaitCommand(gait=TROT, source=GaitCommand.SOURCE_OVERRIDE))
-    executor.spin_once(timeout_sec=0.1)
-    executor.spin_once(timeout_sec=0.1)
+    spin_for(executor, 20)
     ticks = 200
     for k in range(ticks):
         state = RobotState(base_height=constants.NOMINAL_BASE_HEIGHT, valid=True)
@@ -64,10 +46,8 @@ def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected(nodes):
     assert np.array_equal(contact[:, 0], contact[:, 3]) and np.array_equal(contact[:, 1], contact[:, 2])
 
     pub_gait.publish(GaitCommand(gait=42))
-    for _ in range(20):
-        executor.spin_once(timeout_sec=0.01)
+    spin_for(executor, 20)
     assert bgs.gait_request == TROT  # unknown id 42 rejected, trot kept
     pub_gait.publish(GaitCommand(gait=GaitCommand.AUTO))
-    for _ in range(20):
-        executor.spin_once(timeout_sec=0.01)
+    spin_for(executor, 20)
     assert bgs.gait_request == TROT  # AUTO is the selector's business

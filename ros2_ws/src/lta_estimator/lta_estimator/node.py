@@ -1,0 +1,75 @@
+"""The estimator node: SensorState (sigma) in, RobotState (s) out, one per sensor sample.
+
+With ``use_contact_prior`` it also hears the gait scheduler's GaitReference and passes its
+reference contacts to the core as a prior for the contact detector.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Quaternion
+from lta_msgs.msg import GaitReference, RobotState, SensorState
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from lta_estimator.estimator import StateEstimator
+from lta_sim import constants, conversions
+from lta_sim.node_runtime import NodeConfigError, run_node
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def robot_state_msg(state, stamp) -> RobotState:
+    msg = RobotState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = "base"
+    msg.gravity_body = state.gravity_body[0].astype(float)
+    msg.q = state.q[0].astype(float)
+    msg.omega_body = state.omega_body[0].astype(float)
+    msg.q_dot = state.q_dot[0].astype(float)
+    msg.v_body = state.v_body[0].astype(float)
+    msg.base_height = float(state.base_height[0])
+    msg.tau = state.tau[0].astype(float)
+    msg.contact = [bool(c) for c in state.contact[0]]
+    w, x, y, z = map(float, state.orientation[0])
+    msg.orientation = Quaternion(w=w, x=x, y=y, z=z)
+    msg.valid = bool(state.valid[0])
+    return msg
+
+
+class EstimatorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("lta_estimator")
+        control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
+        self.use_prior = bool(self.declare_parameter("use_contact_prior", False).value)
+        if control_rate <= 0:
+            raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
+        self.core = StateEstimator(1, dt=1.0 / control_rate)
+        self.prior: np.ndarray | None = None
+        self.was_valid = False
+
+        self.pub = self.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
+        self.create_subscription(SensorState, "/lta/sensor_state", self.on_sensor, RELIABLE)
+        if self.use_prior:
+            self.create_subscription(GaitReference, "/lta/gait_reference", self.on_reference, RELIABLE)
+
+    def on_reference(self, msg: GaitReference) -> None:
+        self.prior = np.asarray(msg.contact_ref, dtype=float)[None]
+
+    def on_sensor(self, msg: SensorState) -> None:
+        state, diagnostics = self.core.update(conversions.sensor_data(msg), contact_prior=self.prior)
+        for reason in diagnostics.reasons:
+            self.get_logger().warning(f"filter reset: {reason}")
+        valid = bool(state.valid[0])
+        if valid != self.was_valid:
+            self.get_logger().info("estimate valid" if valid else "estimate invalid while the filter converges")
+            self.was_valid = valid
+        self.pub.publish(robot_state_msg(state, msg.header.stamp))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(EstimatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

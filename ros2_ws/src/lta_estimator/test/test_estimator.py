@@ -1,0 +1,155 @@
+import dataclasses
+
+import numpy as np
+import pytest
+
+from lta_estimator.estimator import STATE_DIM, STATE_LAYOUT, EstimatorParams, StateEstimator
+from lta_estimator.noise import add_sensor_noise
+from lta_sim.constants import CONTROL_DT, GRAVITY, NOMINAL_BASE_HEIGHT
+
+DT = CONTROL_DT
+
+
+def _tilt_deg(estimate, truth):
+    cos = np.sum(estimate.gravity_body * truth.gravity_body, axis=1)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _run(motion, seconds, seed=0, estimator=None):
+    """Run noisy samples of motion through an estimator; per-tick (estimate, truth, diagnostics)."""
+    rng = np.random.default_rng(seed)
+    estimator = estimator or StateEstimator(len(motion.v), DT)
+    out = []
+    for k in range(int(round(seconds / DT))):
+        sensor, truth = motion.sample(k * DT)
+        estimate, diagnostics = estimator.update(add_sensor_noise(sensor, rng))
+        out.append((estimate, truth, diagnostics))
+    return out
+
+
+def test_standing_robot_converges_within_half_a_second(motion):
+    # Standing, slightly pitched and rolled: the attitude starts from the accelerometer.
+    standing = motion(np.zeros((2, 3)), rpy0=[[0.0, 0.0, 0.0], [0.1, -0.15, 0.3]])
+    run = _run(standing, seconds=1.5)
+    converge = int(EstimatorParams().converge_ticks)
+    assert converge * DT <= 0.5
+    assert not run[converge - 2][0].valid.any() and run[converge - 1][0].valid.all()
+    for estimate, truth, diagnostics in run[converge:]:
+        assert np.abs(estimate.v_body).max() < 0.03                       # [m/s]
+        assert np.abs(estimate.base_height - truth.height).max() < 0.005  # [m]
+        assert np.abs(estimate.base_height - NOMINAL_BASE_HEIGHT).max() < 0.005
+        assert _tilt_deg(estimate, truth).max() < 0.5                     # [deg]
+        assert estimate.contact.all() and diagnostics.reset_ids.size == 0
+
+
+def test_moving_base_is_tracked(motion):
+    # Base translating over fixed feet, bobbing and swaying: peak speeds 0.2-0.35 m/s.
+    moving = motion(
+        velocity=[[0.25, 0.0, 0.0], [0.0, -0.15, 0.0], [0.1, 0.05, 0.0]],
+        amplitude=[[0.0, 0.0, 0.01], [0.0, 0.0, 0.02], [0.03, 0.02, 0.02]],
+        attitude=[[0.0, 0.05, 0.0], [0.05, 0.0, 0.05], [0.05, 0.05, 0.05]],
+        feet_time=0.5,
+    )
+    run = _run(moving, seconds=1.0)[20:]
+    v_err = np.array([e.v_body - t.v_body for e, t, _ in run])
+    h_err = np.array([e.base_height - t.height for e, t, _ in run])
+    tilt = np.array([_tilt_deg(e, t) for e, t, _ in run])
+    assert np.sqrt(np.mean(v_err**2, axis=(0, 2))).max() < 0.03    # RMSE per component [m/s]
+    assert np.abs(h_err).max() < 0.005                             # [m]
+    assert tilt.max() < 1.5                                        # [deg]
+
+
+def test_falling_base_integrates_the_accelerometer(motion):
+    estimator = StateEstimator(1, DT)
+    before = _run(motion(np.zeros((1, 3))), seconds=0.6, estimator=estimator)[-1][0]
+    sensor, _ = motion(np.zeros((1, 3))).sample(0.0)
+    free_fall = dataclasses.replace(
+        sensor, accelerometer=np.zeros((1, 3)), foot_force=np.zeros((1, 4))
+    )
+    for _ in range(20):
+        estimate, _ = estimator.update(free_fall)
+    assert not estimate.contact.any()
+    # No stance foot: the velocity follows the accelerometer alone, 0.2 s of -g (x and y
+    # pick up the estimate's small tilt error times that speed).
+    np.testing.assert_allclose(
+        estimate.v_body[0] - before.v_body[0], [0.0, 0.0, -GRAVITY * 20 * DT], atol=0.01
+    )
+
+
+def test_batched_equals_single_runs_exactly(motion):
+    velocities = [[0.2, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.0]]
+    attitudes = [[0.0, 0.05, 0.0], [0.05, 0.0, 0.0], [0.0, 0.0, 0.1]]
+    batch = motion(velocities, attitude=attitudes, feet_time=0.25)
+    rng = np.random.default_rng(3)
+    samples = [add_sensor_noise(batch.sample(k * DT)[0], rng) for k in range(50)]
+    prior = np.tile([0.9, 0.1, 0.5, 0.7], (3, 1))
+
+    batched = StateEstimator(3, DT)
+    singles = [StateEstimator(1, DT) for _ in range(3)]
+    for sensor in samples:
+        together = batched.update(sensor, prior)[0].vector()
+        for i, single in enumerate(singles):
+            rows = {f.name: getattr(sensor, f.name)[i : i + 1] for f in dataclasses.fields(sensor)}
+            alone = single.update(dataclasses.replace(sensor, **rows), prior[i : i + 1])[0]
+            np.testing.assert_array_equal(alone.vector()[0], together[i])
+
+
+def test_vector_follows_the_paper_layout(motion):
+    estimate = _run(motion(np.zeros((2, 3))), seconds=0.1)[-1][0]
+    vector = estimate.vector()
+    assert vector.shape == (2, STATE_DIM) and STATE_DIM == 50
+    start = 0
+    for name, size in STATE_LAYOUT:
+        field = np.asarray(getattr(estimate, name), float).reshape(2, -1)
+        np.testing.assert_array_equal(vector[:, start : start + size], field)
+        start += size
+    assert [name for name, _ in STATE_LAYOUT] == [
+        "gravity_body", "q", "omega_body", "q_dot", "v_body", "base_height", "tau", "contact",
+    ]
+
+
+@pytest.mark.parametrize("field, value", [("gyro", np.nan), ("q", np.inf), ("foot_force", -np.inf)])
+def test_non_finite_input_is_contained(motion, field, value):
+    standing = motion(np.zeros((3, 3)))
+    clean = StateEstimator(3, DT)
+    hit = StateEstimator(3, DT)
+    converge = EstimatorParams().converge_ticks
+    for k in range(60 + converge + 1):
+        sensor, _ = standing.sample(k * DT)
+        expected, _ = clean.update(sensor)
+        if k == 60:
+            getattr(sensor, field)[1, 0] = value
+        estimate, diagnostics = hit.update(sensor)
+        assert np.isfinite(estimate.vector()).all() and np.isfinite(estimate.orientation).all()
+        # The other robots never notice.
+        np.testing.assert_array_equal(estimate.vector()[[0, 2]], expected.vector()[[0, 2]])
+        if k == 60:
+            assert diagnostics.reset_ids.tolist() == [1]
+            assert field in diagnostics.reasons[0]
+            assert estimate.valid.tolist() == [True, False, True]
+            assert not estimate.contact[1].any()
+        elif 60 < k < 60 + converge:
+            assert diagnostics.reset_ids.size == 0 and not estimate.valid[1]
+    assert estimate.valid.all()   # restarted from the next finite sample and converged again
+    np.testing.assert_allclose(estimate.vector()[1], expected.vector()[1], atol=1e-3)
+
+
+def test_non_finite_filter_state_resets_the_robot(motion):
+    estimator = StateEstimator(2, DT)
+    sensor, _ = motion(np.zeros((2, 3))).sample(0.0)
+    estimator.update(sensor)
+    sensor.accelerometer[0] = [1e308, 1e308, 1e308]   # finite, but overflows the filter
+    estimate, diagnostics = estimator.update(sensor)
+    assert diagnostics.reset_ids.tolist() == [0]
+    assert diagnostics.reasons == ("filter state non-finite or out of bounds",)
+    assert np.isfinite(estimate.vector()).all() and not estimate.valid[0]
+
+
+def test_reset_marks_robots_invalid_until_converged(motion):
+    standing = motion(np.zeros((2, 3)))
+    estimator = StateEstimator(2, DT)
+    run = _run(standing, seconds=0.6, estimator=estimator)
+    assert run[-1][0].valid.all()
+    estimator.reset(np.array([1]))
+    estimate, _ = estimator.update(standing.sample(0.0)[0])
+    assert estimate.valid.tolist() == [True, False]

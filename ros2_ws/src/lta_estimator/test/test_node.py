@@ -1,0 +1,50 @@
+"""The estimator node: a standing robot's SensorState becomes a valid RobotState; NaN is contained."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from lta_msgs.msg import RobotState, SensorState  # noqa: E402
+
+from lta_estimator.node import RELIABLE, EstimatorNode  # noqa: E402
+from lta_sim import constants, conversions  # noqa: E402
+from lta_sim.testing import in_process, spin_until  # noqa: E402
+
+
+def standing_sensor(k: int) -> SensorState:
+    msg = SensorState()
+    msg.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
+    msg.accelerometer = np.array([0.0, 0.0, constants.GRAVITY])
+    msg.q = constants.NOMINAL_Q.astype(float)
+    msg.foot_force = np.full(4, constants.TOTAL_MASS * constants.GRAVITY / 4)
+    return msg
+
+
+def test_standing_estimate_becomes_valid_and_nan_input_is_contained():
+    with in_process(EstimatorNode) as (executor, probe, _):
+        states: list[RobotState] = []
+        probe.create_subscription(RobotState, "/lta/robot_state", states.append, RELIABLE)
+        pub = probe.create_publisher(SensorState, "/lta/sensor_state", RELIABLE)
+        spin_until(executor, lambda: pub.get_subscription_count() > 0)
+        for k in range(150):
+            pub.publish(standing_sensor(k))
+            spin_until(executor, lambda: len(states) > k)
+        last = states[-1]
+        assert not states[0].valid and last.valid
+        assert conversions.seconds(last.header.stamp) == pytest.approx(149 * constants.CONTROL_DT)
+        assert np.allclose(last.gravity_body, [0, 0, 1], atol=1e-3)
+        assert np.allclose(last.v_body, 0, atol=0.02)
+        assert all(last.contact)
+        assert abs(last.base_height - constants.NOMINAL_BASE_HEIGHT) < 0.02
+
+        bad = standing_sensor(150)
+        bad.gyro = np.array([math.nan, 0.0, 0.0])
+        pub.publish(bad)
+        spin_until(executor, lambda: len(states) > 150)
+        fields = [states[-1].gravity_body, states[-1].v_body, [states[-1].base_height], states[-1].q]
+        assert not states[-1].valid
+        assert all(np.all(np.isfinite(f)) for f in fields)

@@ -1,0 +1,40 @@
+"""Helpers for the node tests of every package: run nodes in-process on one executor."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+
+@contextmanager
+def in_process(*node_factories: Callable) -> Iterator[tuple]:
+    """rclpy.init, the given nodes plus a 'probe' node on one executor; yields (executor, probe, *nodes)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    rclpy.init()
+    nodes = [make() for make in node_factories]
+    probe = rclpy.create_node("probe")
+    executor = SingleThreadedExecutor()
+    for node in (*nodes, probe):
+        executor.add_node(node)
+    try:
+        yield (executor, probe, *nodes)
+    finally:
+        for node in (*nodes, probe):
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def spin_until(executor, predicate: Callable[[], object], max_spins: int = 2000) -> None:
+    """Spin until ``predicate()`` is true; fail after ``max_spins`` 10 ms spins."""
+    for _ in range(max_spins):
+        if predicate():
+            return
+        executor.spin_once(timeout_sec=0.01)
+    raise AssertionError("condition not met while spinning")
+
+
+def spin_for(executor, spins: int) -> None:
+    for _ in range(spins):
+        executor.spin_once(timeout_sec=0.01)
