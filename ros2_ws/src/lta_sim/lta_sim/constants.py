@@ -66,6 +66,12 @@ NOMINAL_BASE_HEIGHT = float(
     + CALF_LENGTH * np.cos(NOMINAL_LEG_Q[1] + NOMINAL_LEG_Q[2])
     + FOOT_RADIUS
 )
+# Measured, not designed: in lta_sim's MuJoCo model (flat floor, foot friction 0.6) the nominal
+# pose held under KP, KD sags within about 1.5 s from NOMINAL_BASE_HEIGHT to this height, nose
+# up about 0.11 rad, the front feet having slid about 3 cm back; lower friction (0.5) lets it sit
+# down and fall. The policies, not this open-loop pose, keep the robot up. Checked by
+# lta_sim/test/test_backend.py.
+STAND_BASE_HEIGHT = 0.264     # [m]
 LEG_LENGTH = 0.4              # hip height h used by the Froude number (authors' code) [m]
 
 # --- rates (see docs/design.md: what we run and why it differs from the paper's 1 kHz) ---------

@@ -1,0 +1,137 @@
+"""Arrays <-> lta_msgs at the edge of the nodes. Only nodes import this module.
+
+Every function converts robot ``i`` of a batched ``SensorData`` / ``GroundTruth`` (N, ...) to a
+message, or a message to a batch of one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Quaternion
+from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth
+from sensor_msgs.msg import Imu, JointState
+
+from lta_sim import constants
+from lta_sim.state import GroundTruth, SensorData
+
+
+def stamp(seconds: float) -> Time:
+    nanoseconds = int(round(seconds * 1e9))
+    return Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)
+
+
+def seconds(time_msg: Time) -> float:
+    return time_msg.sec + time_msg.nanosec * 1e-9
+
+
+def sensor_state_msg(sensor: SensorData, t: float, i: int = 0) -> SensorState:
+    msg = SensorState()
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = "base"
+    msg.gyro = sensor.gyro[i].astype(float)
+    msg.accelerometer = sensor.accelerometer[i].astype(float)
+    msg.q = sensor.q[i].astype(float)
+    msg.q_dot = sensor.q_dot[i].astype(float)
+    msg.tau = sensor.tau[i].astype(float)
+    msg.foot_force = sensor.foot_force[i].astype(float)
+    return msg
+
+
+def sensor_data(msg: SensorState) -> SensorData:
+    """A batch of one from a SensorState message."""
+    return SensorData(
+        gyro=np.asarray(msg.gyro, dtype=float)[None],
+        accelerometer=np.asarray(msg.accelerometer, dtype=float)[None],
+        q=np.asarray(msg.q, dtype=float)[None],
+        q_dot=np.asarray(msg.q_dot, dtype=float)[None],
+        tau=np.asarray(msg.tau, dtype=float)[None],
+        foot_force=np.asarray(msg.foot_force, dtype=float)[None],
+    )
+
+
+def imu_msg(sensor: SensorData, t: float, i: int = 0) -> Imu:
+    """sensor_msgs/Imu for standard tools; orientation unknown (covariance[0] = -1 per REP 145)."""
+    msg = Imu()
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = "imu"
+    msg.orientation_covariance[0] = -1.0
+    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, sensor.gyro[i])
+    acc = msg.linear_acceleration
+    acc.x, acc.y, acc.z = map(float, sensor.accelerometer[i])
+    return msg
+
+
+def joint_state_msg(sensor: SensorData, t: float, i: int = 0) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp(t)
+    msg.name = list(constants.JOINT_NAMES)
+    msg.position = sensor.q[i].astype(float).tolist()
+    msg.velocity = sensor.q_dot[i].astype(float).tolist()
+    msg.effort = sensor.tau[i].astype(float).tolist()
+    return msg
+
+
+def ground_truth_msg(truth: GroundTruth, t: float, terrain: str, episode: int, i: int = 0) -> SimGroundTruth:
+    msg = SimGroundTruth()
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = "world"
+    pose = msg.base_pose
+    pose.position.x, pose.position.y, pose.position.z = map(float, truth.base_position[i])
+    w, x, y, z = map(float, truth.base_quaternion[i])
+    pose.orientation = Quaternion(w=w, x=x, y=y, z=z)
+    twist = msg.base_twist
+    twist.linear.x, twist.linear.y, twist.linear.z = map(float, truth.base_linear_velocity[i])
+    twist.angular.x, twist.angular.y, twist.angular.z = map(float, truth.base_angular_velocity[i])
+    body = msg.base_linear_velocity_body
+    body.x, body.y, body.z = map(float, truth.base_linear_velocity_body[i])
+    msg.base_height = float(truth.base_height[i])
+    msg.foot_position = truth.foot_position[i].reshape(-1).astype(float)
+    msg.foot_contact = [bool(c) for c in truth.foot_contact[i]]
+    msg.qpos = truth.qpos[i].astype(float).tolist()
+    msg.qvel = truth.qvel[i].astype(float).tolist()
+    msg.terrain = terrain
+    msg.episode = episode
+    msg.fallen = bool(truth.fallen[i])
+    return msg
+
+
+def joint_command_msg(position: np.ndarray, kp: float, kd: float, t: float) -> JointCommand:
+    msg = JointCommand()
+    msg.header.stamp = stamp(t)
+    msg.position = np.asarray(position, dtype=float).tolist()
+    msg.kp, msg.kd = float(kp), float(kd)
+    return msg
+
+
+def joint_command_problem(msg: JointCommand) -> str | None:
+    """Why a JointCommand cannot be applied, or None when it is valid."""
+    if len(msg.position) != constants.NUM_JOINTS:
+        return f"position has {len(msg.position)} values, expected {constants.NUM_JOINTS}"
+    if not all(math.isfinite(v) for v in msg.position):
+        return "position holds NaN or inf"
+    for name in ("kp", "kd"):
+        gain = getattr(msg, name)
+        if not math.isfinite(gain) or gain < 0:
+            return f"{name} = {gain} is not a finite, non-negative gain"
+    return None
+
+
+class StampGate:
+    """Passes each stamp once, in order: a tick re-offered by the lockstep bridge (or a duplicate
+    from a late subscriber) must not advance a filter or a clock a second time."""
+
+    def __init__(self) -> None:
+        self.last: float | None = None
+
+    def fresh(self, stamp_msg: Time) -> bool:
+        t = seconds(stamp_msg)
+        if self.last is not None and t <= self.last:
+            return False
+        self.last = t
+        return True
+
+    def reset(self) -> None:
+        self.last = None

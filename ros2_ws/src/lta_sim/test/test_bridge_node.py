@@ -1,0 +1,175 @@
+"""The bridge node: lockstep determinism, the real-time watchdog, bad commands, bad parameters."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+
+from lta_sim import constants, conversions  # noqa: E402
+from lta_sim.node_runtime import READY_LINE  # noqa: E402
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class Bridge:
+    """The bridge in a subprocess, its output collected line by line."""
+
+    def __init__(self, **params) -> None:
+        args = [sys.executable, "-m", "lta_sim.bridge_node", "--ros-args"]
+        for key, value in params.items():
+            args += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     text=True, start_new_session=True)
+        self.lines: list[str] = []
+        self.ready = threading.Event()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            if line.strip() == READY_LINE:
+                self.ready.set()
+            self.lines.append(line.rstrip())
+
+    def wait_ready(self) -> None:
+        assert self.ready.wait(60), "\n".join(self.lines)
+
+    def wait_for_line(self, needle: str, timeout: float = 10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(needle in line for line in self.lines):
+                return True
+            time.sleep(0.02)
+        return False
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGINT)
+        self.proc.wait(timeout=20)
+
+
+@pytest.fixture
+def node():
+    rclpy.init()
+    n = rclpy.create_node("bridge_test")
+    yield n
+    n.destroy_node()
+    rclpy.try_shutdown()
+
+
+def spin_until(node, predicate, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, "timed out"
+        rclpy.spin_once(node, timeout_sec=0.01)
+
+
+def lockstep_run(node, ticks: int) -> list[np.ndarray]:
+    """Answer every SensorState with the stand command of that tick; collect the base poses."""
+    bridge = Bridge(mode="lockstep", speed=0.0, seed=7)
+    sensors: list[SensorState] = []
+    truths: list[np.ndarray] = []
+    pub = node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+    subs = [node.create_subscription(SensorState, "/lta/sensor_state", sensors.append, RELIABLE),
+            node.create_subscription(SimGroundTruth, "/lta/sim/ground_truth",
+                                     lambda m: truths.append(np.array(m.qpos)), RELIABLE)]
+    try:
+        bridge.wait_ready()
+        spin_until(node, lambda: pub.get_subscription_count() > 0 and sensors)
+        answered = 0
+        while answered < ticks:
+            spin_until(node, lambda: len(sensors) > answered)
+            t = conversions.seconds(sensors[answered].header.stamp)
+            pub.publish(conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, t))
+            answered += 1
+        spin_until(node, lambda: len(truths) > ticks)
+    finally:
+        bridge.stop()
+        node.destroy_publisher(pub)
+        for s in subs:
+            node.destroy_subscription(s)
+    stamps = [conversions.seconds(s.header.stamp) for s in sensors[: ticks + 1]]
+    assert np.allclose(np.diff(stamps), constants.CONTROL_DT), "one control period per command"
+    return truths[: ticks + 1]
+
+
+def test_lockstep_is_deterministic_and_advances_once_per_command(node):
+    first = lockstep_run(node, 60)
+    second = lockstep_run(node, 60)
+    assert np.array_equal(np.stack(first), np.stack(second))
+
+
+def test_realtime_watchdog_trips_and_recovers(node):
+    bridge = Bridge(mode="realtime", watchdog_timeout=0.05)
+    pub = node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+    try:
+        bridge.wait_ready()
+
+        def command_for(seconds: float) -> None:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                pub.publish(conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, 0.0))
+                time.sleep(0.01)
+
+        def trips() -> int:
+            return sum("damping mode" in line and "leaving" not in line for line in bridge.lines)
+
+        def recoveries() -> int:
+            return sum("leaving damping mode" in line for line in bridge.lines)
+
+        assert bridge.wait_for_line("damping mode")  # no command yet: damping from the start
+        spin_until(node, lambda: pub.get_subscription_count() > 0)
+        command_for(0.5)
+        assert (trips(), recoveries()) == (1, 1)
+        time.sleep(0.5)  # commands stop
+        assert (trips(), recoveries()) == (2, 1)
+        command_for(0.3)
+        assert (trips(), recoveries()) == (2, 2)
+    finally:
+        bridge.stop()
+
+
+def test_bad_joint_commands_are_rejected_and_the_robot_keeps_standing(node):
+    bridge = Bridge(mode="realtime", stand_without_commands=True)
+    pub = node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+    truths: list[SimGroundTruth] = []
+    node.create_subscription(SimGroundTruth, "/lta/sim/ground_truth", truths.append, RELIABLE)
+    try:
+        bridge.wait_ready()
+        spin_until(node, lambda: pub.get_subscription_count() > 0)
+        short = JointCommand(position=[0.0] * 5, kp=25.0, kd=1.0)
+        nan = conversions.joint_command_msg(np.full(12, np.nan), 25.0, 1.0, 0.0)
+        pub.publish(short)
+        assert bridge.wait_for_line("position has 5 values, expected 12")
+        time.sleep(1.1)  # past the log throttle
+        pub.publish(nan)
+        assert bridge.wait_for_line("position holds NaN or inf")
+        truths.clear()
+        spin_until(node, lambda: len(truths) > 20)
+        assert all(abs(t.base_height - truths[0].base_height) < 0.02 for t in truths)
+        assert not any(t.fallen for t in truths)
+    finally:
+        bridge.stop()
+
+
+@pytest.mark.parametrize("params, needle", [
+    ({"terrain": "lava"}, "unknown terrain 'lava'"),
+    ({"control_rate": -1.0}, "rates must be positive"),
+    ({"mode": "turbo"}, "unknown mode 'turbo'"),
+])
+def test_bad_parameters_fail_at_start_with_one_line(params, needle):
+    bridge = Bridge(**params)
+    bridge.proc.wait(timeout=60)
+    assert bridge.proc.returncode == 2
+    errors = [line for line in bridge.lines if line.startswith("error:")]
+    assert len(errors) == 1 and needle in errors[0], bridge.lines
