@@ -1,0 +1,298 @@
+"""The vectorised π_L training env: the nodes' own cores, batched, behind rsl_rl's VecEnv.
+
+One step, per control tick, for N robots (Methods "Policy Training", "Locomotion Policy"):
+    q* = ACTION_SCALE a + NOMINAL_Q  ->  MujocoBackend.step (PD inside MuJoCo)
+    sigma + Table 4 noise  ->  StateEstimator  ->  s            (``no_se``: simulator truth)
+    v_cmd, Γ, s  ->  GaitScheduler  ->  β_L
+    o_L = [β_L, s, v_cmd] (69; ``no_beta``: [s, v_cmd], 53); r_L from lta_policies.rewards.
+The critic also sees privileged simulator truth (an asymmetric critic; the deployed actor's
+inputs are unchanged). Flat ground only, as the paper trains π_L.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from lta_bgs.gaits import NUM_GAITS, STAND
+from lta_bgs.scheduler import GaitScheduler
+from lta_estimator.estimator import EstimatedState, StateEstimator
+from lta_estimator.noise import add_sensor_noise
+from lta_policies import rewards
+from lta_policies.metrics import contact_error, velocity_error
+from lta_sim import constants as C
+from lta_sim.backend import MujocoBackend
+from lta_sim.state import GroundTruth, SensorData
+
+VARIANTS = ("bio", "no_beta", "no_se")
+HIP_JOINTS = np.arange(0, C.NUM_JOINTS, 3)
+
+
+@dataclass(frozen=True)
+class CommandConfig:
+    """Supplementary Table 4 command sampling, plus the resampling times it leaves open (ours)."""
+
+    vx_range: tuple[float, float] = (0.0, 1.5)
+    yaw_rate_range: tuple[float, float] = (-1.0, 1.0)
+    accel_time_range: tuple[float, float] = (0.0, 0.5)    # t_acc
+    command_period_range: tuple[float, float] = (2.0, 5.0)
+    gait_period_range: tuple[float, float] = (1.0, 3.0)
+
+
+@dataclass(frozen=True)
+class RandomizationConfig:
+    """Supplementary Table 4 domain randomisation."""
+
+    # mu = clip(0.6 + 0.5 N(0, 1), 0.4, 1); m_B offset = clip(N(0, 1), -1, 3) kg;
+    # Kp, Kd scaled by clip(1 + 0.05 N(0, 1), 0.9, 1.1).
+    friction_mean: float = 0.6
+    friction_std: float = 0.5
+    friction_range: tuple[float, float] = (0.4, 1.0)
+    trunk_mass_std: float = 1.0
+    trunk_mass_range: tuple[float, float] = (-1.0, 3.0)
+    gain_std: float = 0.05
+    gain_range: tuple[float, float] = (0.9, 1.1)
+    init_q_range: float = 0.1          # initial joints: NOMINAL_Q + U(-r, r) (ours; Table 4 names it only)
+    sensor_noise_scale: float = 1.0
+
+
+@dataclass(frozen=True)
+class LocomotionEnvConfig:
+    num_envs: int = 256
+    variant: str = "bio"
+    threads: int = 2
+    seed: int = 0
+    episode_seconds: float = 10.0
+    commands: CommandConfig = field(default_factory=CommandConfig)
+    randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
+    weights: rewards.RewardWeights = field(default_factory=rewards.RewardWeights)
+    target_height: float = C.NOMINAL_BASE_HEIGHT
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ValueError(f"unknown variant '{self.variant}'; valid: {', '.join(VARIANTS)}")
+        if self.num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
+
+
+def yaw_of(quaternion: np.ndarray) -> np.ndarray:
+    w, x, y, z = quaternion.T
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def feet_in_yaw_frame(truth: GroundTruth, terrain) -> np.ndarray:
+    """Feet as the BGS references them: x, y from the base in its yaw frame; z above the ground."""
+    rel = truth.foot_position - truth.base_position[:, None, :]
+    yaw = yaw_of(truth.base_quaternion)[:, None]
+    c, s = np.cos(yaw), np.sin(yaw)
+    x = c * rel[..., 0] + s * rel[..., 1]
+    y = -s * rel[..., 0] + c * rel[..., 1]
+    feet = truth.foot_position
+    z = feet[..., 2] - terrain.height(feet[..., 0], feet[..., 1]) - C.FOOT_RADIUS
+    return np.stack([x, y, z], axis=-1)
+
+
+def truth_state(sensor: SensorData, truth: GroundTruth) -> EstimatedState:
+    """s from simulator truth, for the ``no_se`` ablation (π_L without the estimator)."""
+    n = len(truth.base_height)
+    return EstimatedState(
+        gravity_body=truth.gravity_body, q=sensor.q, omega_body=truth.base_angular_velocity,
+        q_dot=sensor.q_dot, v_body=truth.base_linear_velocity_body, base_height=truth.base_height,
+        tau=sensor.tau, contact=truth.foot_contact, orientation=truth.base_quaternion,
+        valid=np.ones(n, dtype=bool),
+    )
+
+
+class LocomotionEnv:
+    """rsl_rl VecEnv (v5) for π_L. Observation groups: "policy" (o_L) and "privileged"."""
+
+    def __init__(self, cfg: LocomotionEnvConfig = LocomotionEnvConfig()) -> None:
+        self.cfg = cfg
+        self.num_envs = n = cfg.num_envs
+        self.num_actions = C.NUM_JOINTS
+        self.device = torch.device(cfg.device)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.backend = MujocoBackend(num_envs=n, terrain="flat", seed=cfg.seed, threads=cfg.threads)
+        self.dt = self.backend.control_dt
+        self.max_episode_length = int(round(cfg.episode_seconds / self.dt))
+        self.estimator = StateEstimator(n, dt=self.dt)
+        self.scheduler = GaitScheduler(n, dt=self.dt)
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long)
+
+        self.v_cmd = np.zeros((n, 3))
+        self.v_cmd_from = np.zeros((n, 3))
+        self.v_cmd_to = np.zeros((n, 3))
+        self.ramp_start = np.zeros(n)
+        self.ramp_time = np.ones(n)
+        self.next_command_time = np.zeros(n)
+        self.gait = np.full(n, STAND)
+        self.next_gait_time = np.zeros(n)
+        self.time = np.zeros(n)
+        self.kp = np.full(n, C.KP)
+        self.kd = np.full(n, C.KD)
+        self.action = np.zeros((n, C.NUM_JOINTS))
+        self.last_action = np.zeros((n, C.NUM_JOINTS))
+        self.q_dot_history = np.zeros((2, n, C.NUM_JOINTS))
+        self.episode_sums: dict[str, np.ndarray] = defaultdict(lambda: np.zeros(n))
+        self.timing: dict[str, float] = defaultdict(float)
+        self._reset(np.arange(n))
+
+    # --- VecEnv ---------------------------------------------------------------------------------
+    def get_observations(self) -> TensorDict:
+        return self.observations
+
+    def step(self, actions: torch.Tensor):
+        t0 = time.perf_counter()
+        self.last_action = self.action
+        self.action = actions.detach().cpu().numpy().astype(float)
+        q_target = np.clip(C.ACTION_SCALE * self.action + C.NOMINAL_Q, C.JOINT_LOWER, C.JOINT_UPPER)
+        t1 = time.perf_counter()
+        self.sensor, self.truth = self.backend.step(q_target, kp=self.kp, kd=self.kd)
+        t2 = time.perf_counter()
+        self.time += self.dt
+        self.episode_length_buf += 1
+        self._update_commands()
+        self.state = self._estimate()
+        t3 = time.perf_counter()
+        self.reference = self._schedule()
+        t4 = time.perf_counter()
+        reward, terms = self._reward()
+        for name, value in terms.items():
+            self.episode_sums[name] += value
+        timeouts = self.episode_length_buf.numpy() >= self.max_episode_length
+        fallen = self.truth.fallen
+        done = timeouts | fallen
+        log = self._episode_log(done, fallen)
+        done_ids = np.flatnonzero(done)
+        if len(done_ids):
+            self._reset(done_ids)
+        self.observations = self._observe()
+        t5 = time.perf_counter()
+        for key, dt in (("policy_io", t1 - t0), ("physics", t2 - t1), ("estimator", t3 - t2),
+                        ("scheduler", t4 - t3), ("reward_obs", t5 - t4)):
+            self.timing[key] += dt
+        extras = {"time_outs": torch.as_tensor(timeouts & ~fallen, device=self.device), "log": log}
+        return (self.observations, torch.as_tensor(reward, dtype=torch.float32, device=self.device),
+                torch.as_tensor(done, device=self.device), extras)
+
+    # --- internals ------------------------------------------------------------------------------
+    def _reset(self, ids: np.ndarray) -> None:
+        k, rc = len(ids), self.cfg.randomization
+        q0 = C.NOMINAL_Q + self.rng.uniform(-rc.init_q_range, rc.init_q_range, (k, C.NUM_JOINTS))
+        friction = np.clip(rc.friction_mean + rc.friction_std * self.rng.standard_normal(k), *rc.friction_range)
+        mass = np.clip(rc.trunk_mass_std * self.rng.standard_normal(k), *rc.trunk_mass_range)
+        self.backend.set_dynamics(ids, foot_friction=friction, trunk_mass_offset=mass)
+        self.kp[ids] = C.KP * np.clip(1 + rc.gain_std * self.rng.standard_normal(k), *rc.gain_range)
+        self.kd[ids] = C.KD * np.clip(1 + rc.gain_std * self.rng.standard_normal(k), *rc.gain_range)
+        self.sensor, self.truth = self.backend.reset(env_ids=ids, q=q0)
+        self.estimator.reset(ids)
+        self.scheduler.reset(ids)
+        self.time[ids] = 0.0
+        self.episode_length_buf[ids] = 0
+        self.v_cmd[ids] = self.v_cmd_from[ids] = self.v_cmd_to[ids] = 0.0
+        self.next_command_time[ids] = 0.0
+        self.next_gait_time[ids] = 0.0
+        self.gait[ids] = STAND
+        self.action[ids] = self.last_action[ids] = 0.0
+        self.q_dot_history[:, ids] = 0.0
+        if not hasattr(self, "state"):
+            self.state = self._estimate()
+            self.reference = self._schedule()
+            self.observations = self._observe()
+
+    def _update_commands(self) -> None:
+        cc = self.cfg.commands
+        n, t = self.num_envs, self.time
+        new_gait = t >= self.next_gait_time
+        if new_gait.any():
+            ids = np.flatnonzero(new_gait)
+            self.gait[ids] = self.rng.integers(0, NUM_GAITS, len(ids))
+            self.next_gait_time[ids] = t[ids] + self.rng.uniform(*cc.gait_period_range, len(ids))
+        new_cmd = t >= self.next_command_time
+        if new_cmd.any():
+            ids = np.flatnonzero(new_cmd)
+            target = np.zeros((len(ids), 3))
+            target[:, 0] = self.rng.uniform(*cc.vx_range, len(ids))
+            target[:, 2] = self.rng.uniform(*cc.yaw_rate_range, len(ids))
+            self.v_cmd_from[ids] = self.v_cmd[ids]
+            self.v_cmd_to[ids] = target
+            self.ramp_start[ids] = t[ids]
+            self.ramp_time[ids] = self.rng.uniform(*cc.accel_time_range, len(ids))
+            self.next_command_time[ids] = t[ids] + self.rng.uniform(*cc.command_period_range, len(ids))
+        # The command moves linearly to its target over t_acc: random accelerations (Table 4).
+        progress = np.clip((t - self.ramp_start) / np.maximum(self.ramp_time, self.dt), 0.0, 1.0)[:, None]
+        self.v_cmd = self.v_cmd_from + progress * (self.v_cmd_to - self.v_cmd_from)
+        # Standing means standing still: the stand gait is trained with a zero command.
+        self.v_cmd[self.gait == STAND] = 0.0
+        assert self.v_cmd.shape == (n, 3)
+
+    def _estimate(self) -> EstimatedState:
+        if self.cfg.variant == "no_se":
+            return truth_state(self.sensor, self.truth)
+        noisy = add_sensor_noise(self.sensor, self.rng, scale=self.cfg.randomization.sensor_noise_scale)
+        state, _ = self.estimator.update(noisy)
+        return state
+
+    def _schedule(self):
+        s = self.state
+        return self.scheduler.step(self.v_cmd, self.gait, s.v_body, s.omega_body, s.base_height)
+
+    def _observe(self) -> TensorDict:
+        s_vec = self.state.vector()
+        parts = [s_vec, self.v_cmd]
+        if self.cfg.variant != "no_beta":
+            parts.insert(0, self.reference.beta_L)
+        truth = self.truth
+        feet = feet_in_yaw_frame(truth, self.backend.terrain)
+        privileged = np.concatenate([
+            truth.base_linear_velocity_body, truth.base_angular_velocity, truth.gravity_body,
+            truth.base_height[:, None], truth.foot_contact.astype(float), feet[..., 2],
+            self.reference.phase, (self.kp / C.KP)[:, None],
+        ], axis=1)
+        as_tensor = lambda a: torch.as_tensor(a, dtype=torch.float32, device=self.device)  # noqa: E731
+        return TensorDict({"policy": as_tensor(np.concatenate(parts, axis=1)),
+                           "privileged": as_tensor(privileged)}, batch_size=[self.num_envs])
+
+    def _reward(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        w, truth, ref, sensor = self.cfg.weights, self.truth, self.reference, self.sensor
+        q_dot = sensor.q_dot
+        jerk = (q_dot - 2 * self.q_dot_history[1] + self.q_dot_history[0]) / self.dt ** 2
+        self.q_dot_history = np.stack([self.q_dot_history[1], q_dot])
+        feet = feet_in_yaw_frame(truth, self.backend.terrain)
+        feet_ref = np.stack([ref.p_x, ref.p_y, ref.p_z], axis=-1)
+        v_planar = np.concatenate([truth.base_linear_velocity_body[:, :2],
+                                   truth.base_angular_velocity[:, 2:3]], axis=1)
+        terms = {
+            "efficiency": rewards.efficiency(jerk, sensor.tau, self.action, self.last_action, w),
+            "velocity": rewards.velocity_tracking(v_planar, self.v_cmd),
+            "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet, feet_ref),
+            "stability": rewards.stability(
+                truth.foot_velocity, ref.contact_ref, truth.base_angular_velocity[:, :2],
+                np.linalg.norm(truth.gravity_body - np.array([0.0, 0.0, 1.0]), axis=-1),
+                truth.base_height - self.cfg.target_height, sensor.q[:, HIP_JOINTS]),
+        }
+        # The first ticks after a reset have no jerk history: no efficiency penalty there.
+        fresh = self.episode_length_buf.numpy() <= 2
+        terms["efficiency"] = np.where(fresh, 0.0, terms["efficiency"])
+        weights = {"efficiency": w.efficiency, "velocity": w.velocity, "gait": w.gait, "stability": w.stability}
+        reward = sum(weights[k] * v for k, v in terms.items()) * self.dt - w.fall_penalty * truth.fallen
+        terms["contact_error"] = contact_error(truth.foot_contact, ref.contact_ref)
+        terms["velocity_error"] = velocity_error(truth.base_linear_velocity_body,
+                                                 truth.base_angular_velocity[:, 2], self.v_cmd)
+        return reward, terms
+
+    def _episode_log(self, done: np.ndarray, fallen: np.ndarray) -> dict[str, float]:
+        if not done.any():
+            return {}
+        length = np.maximum(self.episode_length_buf.numpy()[done], 1)
+        log = {f"/episode/{k}": float((v[done] / length).mean()) for k, v in self.episode_sums.items()}
+        log["/episode/fall_rate"] = float(fallen[done].mean())
+        for v in self.episode_sums.values():
+            v[done] = 0.0
+        return log

@@ -1,0 +1,63 @@
+"""The locomotion reward r_L (paper, Methods "Locomotion Policy"), one pure function per term.
+
+    r_L = w_eta r_eta + w_vcmd r_vcmd + w_f r_f + w_stab r_stab,   w = (-1.5, 15, -10, -5)
+
+Each term is computed as the paper writes it; the only additions are the inner scales of the
+sub-terms of r_eta (the paper gives none, and unscaled the squared jerk alone is ~1e10 per tick
+at 100 Hz under exploration), a fall penalty, and the sign of the orientation term of r_stab (see ``stability``). Both are
+recorded in docs/design.md. No function here changes any state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lta_policies.metrics import psi
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    efficiency: float = -1.5      # w_eta
+    velocity: float = 15.0        # w_vcmd
+    gait: float = -10.0           # w_f
+    stability: float = -5.0       # w_stab
+    # Inner scales of r_eta's sub-terms (ours): each is O(0.1-1) on a walking robot.
+    jerk_scale: float = 1e-10
+    torque_scale: float = 1e-3
+    action_rate_scale: float = 1.0
+    # Ours: paid once on a fall. Early in training every term but r_vcmd is a penalty, so
+    # without it ending an episode by falling would pay.
+    fall_penalty: float = 20.0
+
+
+def efficiency(jerk: np.ndarray, tau: np.ndarray, action: np.ndarray, last_action: np.ndarray,
+               w: RewardWeights) -> np.ndarray:
+    """r_eta = ||q'''||^2 + ||tau||^2 + ||q* - q*_{t-1}||, each sub-term scaled."""
+    return (w.jerk_scale * np.square(jerk).sum(-1) + w.torque_scale * np.square(tau).sum(-1)
+            + w.action_rate_scale * np.linalg.norm(action - last_action, axis=-1))
+
+
+def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray) -> np.ndarray:
+    """r_vcmd = psi(||v_B - v_cmd||^2), v = [v_x, v_y, omega_z] (eq. veltrackrew)."""
+    return psi(np.square(v_planar - v_cmd).sum(-1))
+
+
+def gait_tracking(contact: np.ndarray, contact_ref: np.ndarray, feet: np.ndarray,
+                  feet_ref: np.ndarray) -> np.ndarray:
+    """r_f = |c_err| + sum_i ||p_i - p_i_ref||^2; feet (N, 4, 3) in the BGS reference frame."""
+    mismatched = (contact != contact_ref).sum(-1)
+    return mismatched + np.square(feet - feet_ref).sum((-1, -2))
+
+
+def stability(stance_foot_velocity: np.ndarray, stance: np.ndarray, omega_xy: np.ndarray,
+              tilt_error: np.ndarray, height_error: np.ndarray, q_hip: np.ndarray) -> np.ndarray:
+    """r_stab = sum_stance ||p_dot_i||^2 + ||omega_xy||^2 - psi(tilt^2) - psi(dz^2) + ||q_hip||^2.
+
+    The paper prints +psi for the orientation term; as a penalty (w_stab < 0) that would reward
+    tilting, against the term's stated aim, so it takes the height term's sign.
+    """
+    slip = (np.square(stance_foot_velocity).sum(-1) * stance).sum(-1)
+    return (slip + np.square(omega_xy).sum(-1) - psi(np.square(tilt_error)) - psi(np.square(height_error))
+            + np.square(q_hip).sum(-1))
