@@ -12,14 +12,13 @@ import numpy as np
 from geometry_msgs.msg import Twist
 from lta_msgs.msg import GaitCommand, GaitReference, RobotState
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from lta_bgs.gaits import NAMES, NUM_GAITS, STAND
 from lta_bgs.scheduler import BGSParams, GaitScheduler
-from lta_sim import constants
-from lta_sim.node_runtime import NodeConfigError, run_node
+from lta_sim import constants, conversions
+from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE = reliable_qos()
 
 
 def reference_msg(out, stamp) -> GaitReference:
@@ -54,6 +53,7 @@ class GaitSchedulerNode(Node):
         self.scheduler = GaitScheduler(1, 1.0 / control_rate, params)
         self.v_cmd = np.zeros(3)
         self.gait_request = STAND
+        self.gate = conversions.StampGate()
         self.reported: set[str] = set()  # problems already logged, so each is logged once per onset
 
         self.pub = self.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
@@ -79,6 +79,8 @@ class GaitSchedulerNode(Node):
         self.gait_request = int(msg.gait)
 
     def on_state(self, msg: RobotState) -> None:
+        if not self.gate.fresh(msg.header.stamp):
+            return
         out = self.scheduler.step(
             v_cmd=self.v_cmd[None],
             gait_request=np.array([self.gait_request]),

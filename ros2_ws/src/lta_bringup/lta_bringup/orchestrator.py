@@ -59,6 +59,8 @@ class Orchestrator:
 
     def start(self) -> None:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        # Lines are already prefixed with the node's name: keep severity and message only.
+        env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] {message}")
         for key, value in DISCOVERY_ENV.items():
             env.setdefault(key, value)
         for node in self.nodes:

@@ -159,7 +159,7 @@ class Recorder(Node):
         self.writer.finish()
         self.stream.close()
         total = sum(self.counts.values())
-        print(f"[recorder] wrote {total} messages on {len(self.counts)} topics to {self.path}", flush=True)
+        print(f"wrote {total} messages on {len(self.counts)} topics to {self.path}", flush=True)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -34,6 +34,8 @@ class NodeSpec:
 # The stack, in start order. Later issues add the estimator, scheduler and policies here.
 REGISTRY: dict[str, NodeSpec] = {
     "bridge": NodeSpec("lta_sim.bridge_node", "MuJoCo A1 simulation: sensors out, joint commands in"),
+    "estimator": NodeSpec("lta_estimator.node", "state estimator: SensorState -> RobotState"),
+    "bgs": NodeSpec("lta_bgs.node", "bio-inspired gait scheduler: RobotState, /cmd_vel, gait -> GaitReference"),
     "recorder": NodeSpec("lta_bringup.recorder", "MCAP recorder of every /lta topic, /cmd_vel and /clock",
                          stop_last=True),
 }
@@ -114,9 +116,11 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None) ->
             # With no controller in the stack, the bridge holds the nominal stand pose itself.
             "stand_without_commands": True,
         }
+    if name in ("estimator", "bgs"):
+        return {"control_rate": args.control_rate}
     if name == "recorder":
         return {"path": str(record)}
-    return {}
+    raise KeyError(name)
 
 
 def ros_param(value: object) -> str:

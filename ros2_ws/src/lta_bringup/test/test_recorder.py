@@ -65,15 +65,6 @@ def publish(node, count: int, period_s: float = 0.0) -> dict[str, list]:
     return sent
 
 
-@pytest.fixture
-def ros_node():
-    rclpy.init()
-    node = rclpy.create_node("recorder_test_publisher")
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
-
-
 def test_recording_decodes_to_the_published_messages(tmp_path, ros_node):
     path = tmp_path / "run.mcap"
     recorder = start_recorder(path)

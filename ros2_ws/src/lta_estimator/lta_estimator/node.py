@@ -10,13 +10,12 @@ import numpy as np
 from geometry_msgs.msg import Quaternion
 from lta_msgs.msg import GaitReference, RobotState, SensorState
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from lta_estimator.estimator import StateEstimator
 from lta_sim import constants, conversions
-from lta_sim.node_runtime import NodeConfigError, run_node
+from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE = reliable_qos()
 
 
 def robot_state_msg(state, stamp) -> RobotState:
@@ -46,6 +45,7 @@ class EstimatorNode(Node):
             raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         self.core = StateEstimator(1, dt=1.0 / control_rate)
         self.prior: np.ndarray | None = None
+        self.gate = conversions.StampGate()
         self.was_valid = False
 
         self.pub = self.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
@@ -57,6 +57,8 @@ class EstimatorNode(Node):
         self.prior = np.asarray(msg.contact_ref, dtype=float)[None]
 
     def on_sensor(self, msg: SensorState) -> None:
+        if not self.gate.fresh(msg.header.stamp):
+            return
         state, diagnostics = self.core.update(conversions.sensor_data(msg), contact_prior=self.prior)
         for reason in diagnostics.reasons:
             self.get_logger().warning(f"filter reset: {reason}")

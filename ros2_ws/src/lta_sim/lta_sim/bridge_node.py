@@ -21,18 +21,17 @@ import time
 import numpy as np
 from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from lta_sim import constants, conversions
 from lta_sim.backend import MujocoBackend
-from lta_sim.node_runtime import NodeConfigError, run_node
+from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 from lta_sim.terrain import TERRAINS
 
 MODES = ("lockstep", "realtime")
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE = reliable_qos()
 HEARTBEAT_S = 0.25
 
 

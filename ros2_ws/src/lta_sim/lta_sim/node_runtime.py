@@ -17,6 +17,13 @@ READY_LINE = "[lta] node ready"
 DISCOVERY_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
 
 
+def reliable_qos(depth: int = 10):
+    """The QoS of LTA's control topics: reliable (a lost tick would stall lockstep), volatile."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+
+
 class NodeConfigError(ValueError):
     """A node's parameters are invalid: the process prints one line and exits with code 2."""
 

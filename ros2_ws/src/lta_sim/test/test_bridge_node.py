@@ -58,15 +58,6 @@ class Bridge:
         self.proc.wait(timeout=20)
 
 
-@pytest.fixture
-def node():
-    rclpy.init()
-    n = rclpy.create_node("bridge_test")
-    yield n
-    n.destroy_node()
-    rclpy.try_shutdown()
-
-
 def spin_until(node, predicate, timeout: float = 20.0) -> None:
     deadline = time.monotonic() + timeout
     while not predicate():
@@ -74,44 +65,44 @@ def spin_until(node, predicate, timeout: float = 20.0) -> None:
         rclpy.spin_once(node, timeout_sec=0.01)
 
 
-def lockstep_run(node, ticks: int) -> list[np.ndarray]:
+def lockstep_run(ros_node, ticks: int) -> list[np.ndarray]:
     """Answer every SensorState with the stand command of that tick; collect the base poses."""
     bridge = Bridge(mode="lockstep", speed=0.0, seed=7)
     sensors: list[SensorState] = []
     truths: list[np.ndarray] = []
-    pub = node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
-    subs = [node.create_subscription(SensorState, "/lta/sensor_state", sensors.append, RELIABLE),
-            node.create_subscription(SimGroundTruth, "/lta/sim/ground_truth",
+    pub = ros_node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+    subs = [ros_node.create_subscription(SensorState, "/lta/sensor_state", sensors.append, RELIABLE),
+            ros_node.create_subscription(SimGroundTruth, "/lta/sim/ground_truth",
                                      lambda m: truths.append(np.array(m.qpos)), RELIABLE)]
     try:
         bridge.wait_ready()
-        spin_until(node, lambda: pub.get_subscription_count() > 0 and sensors)
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and sensors)
         answered = 0
         while answered < ticks:
-            spin_until(node, lambda: len(sensors) > answered)
+            spin_until(ros_node, lambda: len(sensors) > answered)
             t = conversions.seconds(sensors[answered].header.stamp)
             pub.publish(conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, t))
             answered += 1
-        spin_until(node, lambda: len(truths) > ticks)
+        spin_until(ros_node, lambda: len(truths) > ticks)
     finally:
         bridge.stop()
-        node.destroy_publisher(pub)
+        ros_node.destroy_publisher(pub)
         for s in subs:
-            node.destroy_subscription(s)
+            ros_node.destroy_subscription(s)
     stamps = [conversions.seconds(s.header.stamp) for s in sensors[: ticks + 1]]
     assert np.allclose(np.diff(stamps), constants.CONTROL_DT), "one control period per command"
     return truths[: ticks + 1]
 
 
-def test_lockstep_is_deterministic_and_advances_once_per_command(node):
-    first = lockstep_run(node, 60)
-    second = lockstep_run(node, 60)
+def test_lockstep_is_deterministic_and_advances_once_per_command(ros_node):
+    first = lockstep_run(ros_node, 60)
+    second = lockstep_run(ros_node, 60)
     assert np.array_equal(np.stack(first), np.stack(second))
 
 
-def test_realtime_watchdog_trips_and_recovers(node):
+def test_realtime_watchdog_trips_and_recovers(ros_node):
     bridge = Bridge(mode="realtime", watchdog_timeout=0.05)
-    pub = node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+    pub = ros_node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
     try:
         bridge.wait_ready()
 
@@ -128,7 +119,7 @@ def test_realtime_watchdog_trips_and_recovers(node):
             return sum("leaving damping mode" in line for line in bridge.lines)
 
         assert bridge.wait_for_line("damping mode")  # no command yet: damping from the start
-        spin_until(node, lambda: pub.get_subscription_count() > 0)
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0)
         command_for(0.5)
         assert (trips(), recoveries()) == (1, 1)
         time.sleep(0.5)  # commands stop
@@ -139,14 +130,14 @@ def test_realtime_watchdog_trips_and_recovers(node):
         bridge.stop()
 
 
-def test_bad_joint_commands_are_rejected_and_the_robot_keeps_standing(node):
+def test_bad_joint_commands_are_rejected_and_the_robot_keeps_standing(ros_node):
     bridge = Bridge(mode="realtime", stand_without_commands=True)
-    pub = node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+    pub = ros_node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
     truths: list[SimGroundTruth] = []
-    node.create_subscription(SimGroundTruth, "/lta/sim/ground_truth", truths.append, RELIABLE)
+    ros_node.create_subscription(SimGroundTruth, "/lta/sim/ground_truth", truths.append, RELIABLE)
     try:
         bridge.wait_ready()
-        spin_until(node, lambda: pub.get_subscription_count() > 0)
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0)
         short = JointCommand(position=[0.0] * 5, kp=25.0, kd=1.0)
         nan = conversions.joint_command_msg(np.full(12, np.nan), 25.0, 1.0, 0.0)
         pub.publish(short)
@@ -155,7 +146,7 @@ def test_bad_joint_commands_are_rejected_and_the_robot_keeps_standing(node):
         pub.publish(nan)
         assert bridge.wait_for_line("position holds NaN or inf")
         truths.clear()
-        spin_until(node, lambda: len(truths) > 20)
+        spin_until(ros_node, lambda: len(truths) > 20)
         assert all(abs(t.base_height - truths[0].base_height) < 0.02 for t in truths)
         assert not any(t.fallen for t in truths)
     finally:

@@ -1,0 +1,51 @@
+"""The π_L env: shapes, variants, resets, and a smoke training run through the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
+from lta_policies.ppo_config import load_actor
+from lta_policies.train import main as train_main
+
+
+@pytest.mark.parametrize("variant, obs_dim", [("bio", 69), ("no_beta", 53), ("no_se", 69)])
+def test_observation_sizes_follow_the_paper(variant, obs_dim):
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=4, variant=variant, threads=1))
+    obs, reward, done, extras = env.step(torch.zeros(4, 12))
+    assert obs["policy"].shape == (4, obs_dim)
+    assert torch.isfinite(obs["policy"]).all() and torch.isfinite(reward).all()
+    assert reward.shape == done.shape == (4,)
+
+
+def test_episodes_time_out_and_reset():
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1, episode_seconds=0.1))
+    outs = [env.step(torch.zeros(2, 12)) for _ in range(10)]
+    dones = torch.stack([o[2] for o in outs])
+    assert dones[-1].all() and not dones[:-1].any()
+    assert outs[-1][3]["time_outs"].all()
+    assert (env.episode_length_buf == 0).all()
+
+
+def test_same_seed_same_rollout():
+    def rollout():
+        env = LocomotionEnv(LocomotionEnvConfig(num_envs=3, threads=1, seed=5))
+        gen = torch.Generator().manual_seed(0)
+        return np.stack([env.step(0.3 * torch.randn(3, 12, generator=gen))[0]["policy"].numpy() for _ in range(20)])
+
+    assert np.array_equal(rollout(), rollout())
+
+
+def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
+    assert train_main(["locomotion", "--envs", "8", "--steps", "8", "--iterations", "2",
+                       "--threads", "1", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert (run / "model_0.pt").exists() and (run / "actor.pt").exists()
+    actor = load_actor(run / "actor.pt")
+    assert actor(torch.zeros(5, 69)).shape == (5, 12)
+    provenance = json.loads((run / "provenance.json").read_text())
+    assert provenance["sessions"][0]["samples"] == 8 * 8 * 2
