@@ -73,6 +73,8 @@ class LocomotionEnvConfig:
     weights: rewards.RewardWeights = field(default_factory=rewards.RewardWeights)
     target_height: float = C.NOMINAL_BASE_HEIGHT
     device: str = "cpu"
+    # Evaluation: robot i holds gait held_gaits[i % len] for its whole episode (None: random).
+    held_gaits: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -210,7 +212,10 @@ class LocomotionEnv:
         cc = self.cfg.commands
         n, t = self.num_envs, self.time
         new_gait = t >= self.next_gait_time
-        if new_gait.any():
+        if self.cfg.held_gaits is not None:
+            held = np.asarray(self.cfg.held_gaits)
+            self.gait = held[np.arange(n) % len(held)]
+        elif new_gait.any():
             ids = np.flatnonzero(new_gait)
             self.gait[ids] = self.rng.integers(0, NUM_GAITS, len(ids))
             self.next_gait_time[ids] = t[ids] + self.rng.uniform(*cc.gait_period_range, len(ids))

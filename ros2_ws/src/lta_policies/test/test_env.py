@@ -10,6 +10,7 @@ import torch
 
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.ppo_config import load_actor
+from lta_policies.evaluate import main as evaluate_main
 from lta_policies.train import main as train_main
 
 
@@ -49,3 +50,10 @@ def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
     assert actor(torch.zeros(5, 69)).shape == (5, 12)
     provenance = json.loads((run / "provenance.json").read_text())
     assert provenance["sessions"][0]["samples"] == 8 * 8 * 2
+
+    out = tmp_path / "eval.json"
+    assert evaluate_main([str(run / "model_0.pt"), "--robots-per-gait", "1", "--seconds", "1.5",
+                          "--threads", "1", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert set(result["gaits"]) == {"stand", "trot", "run", "bound", "pronk", "limp", "amble", "hop"}
+    assert all(0.0 <= g["contact_match_pct"] <= 100.0 for g in result["gaits"].values())

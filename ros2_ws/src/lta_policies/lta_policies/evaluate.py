@@ -1,0 +1,131 @@
+"""Evaluate a trained π_L per gait on flat ground, in the training env (estimator in the loop).
+
+    python -m lta_policies.evaluate RUN_DIR/actor.pt [--variant bio] [--robots-per-gait 8]
+        [--seconds 10] [--seed 123] [--json OUT.json]
+
+Each robot holds one gait for the whole run under Table 4 commands (the stand gait with a zero
+command). Per gait it prints: contact-schedule match (actual contacts vs the BGS reference, %),
+mean velocity error ||v - v_cmd|| over (v_x, v_y, ω_z), forward-velocity error, and falls per
+robot-minute; and the estimator's accuracy on these walking robots (velocity RMSE, height RMSE,
+tilt error, contact accuracy), the figures the estimator issue asks to re-run with a policy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lta_bgs.gaits import NAMES, NUM_GAITS
+from lta_policies.env import VARIANTS, LocomotionEnv, LocomotionEnvConfig
+from lta_policies.metrics import contact_error, velocity_error
+from lta_policies.ppo_config import export_actor, load_actor
+
+WARMUP_S = 1.0  # skip the first second after a (re)start: the gait is still being entered
+
+
+def actor_from_file(path: Path) -> torch.nn.Module:
+    """Deployment weights (actor.pt), or the actor of a training checkpoint (model_<it>.pt)."""
+    blob = torch.load(path, map_location="cpu", weights_only=True)
+    if isinstance(blob, dict) and "actor_state_dict" in blob:
+        with tempfile.TemporaryDirectory() as tmp:
+            return export_actor(blob, Path(tmp) / "actor.pt")
+    return load_actor(path)
+
+
+def evaluate(actor_path: Path, variant: str, robots_per_gait: int, seconds: float, seed: int,
+             threads: int) -> dict:
+    actor = actor_from_file(actor_path)
+    n = robots_per_gait * NUM_GAITS
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed,
+                                            episode_seconds=seconds + 1.0,
+                                            held_gaits=tuple(range(NUM_GAITS))))
+    gait = np.arange(n) % NUM_GAITS
+    sums = {k: np.zeros(n) for k in ("contact_match", "vel_err", "vx_err", "ticks", "falls",
+                                     "est_v_sq", "est_z_sq", "est_tilt", "est_contact", "est_z_ticks")}
+    obs = env.get_observations()
+    steps = int(round(seconds / env.dt))
+    with torch.inference_mode():
+        for _ in range(steps):
+            obs, _, done, extras = env.step(actor(obs["policy"]))
+            truth, state, ref = env.truth, env.state, env.reference
+            live = env.time >= WARMUP_S
+            fell = done.numpy() & ~extras["time_outs"].numpy()
+            sums["falls"] += fell
+            live &= ~fell
+            sums["ticks"] += live
+            sums["contact_match"] += live * (1 - contact_error(truth.foot_contact, ref.contact_ref))
+            sums["vel_err"] += live * velocity_error(truth.base_linear_velocity_body,
+                                                     truth.base_angular_velocity[:, 2], env.v_cmd)
+            sums["vx_err"] += live * np.abs(truth.base_linear_velocity_body[:, 0] - env.v_cmd[:, 0])
+            sums["est_v_sq"] += live * np.square(state.v_body - truth.base_linear_velocity_body).sum(-1)
+            on_ground = live & truth.foot_contact.any(axis=1)
+            sums["est_z_sq"] += on_ground * np.square(state.base_height - truth.base_height)
+            sums["est_z_ticks"] += on_ground
+            cos_tilt = np.clip((state.gravity_body * truth.gravity_body).sum(-1), -1.0, 1.0)
+            sums["est_tilt"] += live * np.degrees(np.arccos(cos_tilt))
+            sums["est_contact"] += live * (state.contact == truth.foot_contact).mean(-1)
+    env.backend.close()
+
+    def per_gait(key: str, g: int, denominator: str = "ticks") -> float:
+        mask = gait == g
+        return float(sums[key][mask].sum() / max(sums[denominator][mask].sum(), 1))
+
+    minutes = robots_per_gait * seconds / 60.0
+    result = {"actor": str(actor_path), "variant": variant, "seconds": seconds, "seed": seed,
+              "robots_per_gait": robots_per_gait, "gaits": {}}
+    for g in range(NUM_GAITS):
+        result["gaits"][NAMES[g]] = {
+            "contact_match_pct": 100 * per_gait("contact_match", g),
+            "velocity_error": per_gait("vel_err", g),
+            "vx_error": per_gait("vx_err", g),
+            "falls_per_robot_minute": float(sums["falls"][gait == g].sum() / minutes),
+        }
+    ticks = max(sums["ticks"].sum(), 1)
+    result["estimator"] = {
+        "velocity_rmse": float(np.sqrt(sums["est_v_sq"].sum() / ticks)),
+        "height_rmse": float(np.sqrt(sums["est_z_sq"].sum() / max(sums["est_z_ticks"].sum(), 1))),
+        "tilt_error_deg": float(sums["est_tilt"].sum() / ticks),
+        "contact_accuracy_pct": float(100 * sums["est_contact"].sum() / ticks),
+    }
+    return result
+
+
+def format_result(result: dict) -> str:
+    lines = [f"{'gait':<7} {'contact match':>13} {'|v - v_cmd|':>12} {'|vx err|':>9} {'falls/robot-min':>16}"]
+    for name, r in result["gaits"].items():
+        lines.append(f"{name:<7} {r['contact_match_pct']:12.1f}% {r['velocity_error']:12.3f} "
+                     f"{r['vx_error']:9.3f} {r['falls_per_robot_minute']:16.2f}")
+    e = result["estimator"]
+    lines.append(f"estimator on these robots: velocity RMSE {e['velocity_rmse']:.3f} m/s, height RMSE "
+                 f"{e['height_rmse']:.3f} m, tilt {e['tilt_error_deg']:.2f} deg, contact accuracy "
+                 f"{e['contact_accuracy_pct']:.1f} %")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lta_policies.evaluate", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("actor", type=Path, help="deployment weights (actor.pt) or a model_<it>.pt checkpoint")
+    parser.add_argument("--variant", choices=VARIANTS, default="bio", help="the variant it was trained as")
+    parser.add_argument("--robots-per-gait", type=int, default=8, help="robots holding each gait (default: 8)")
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds (default: 10)")
+    parser.add_argument("--seed", type=int, default=123, help="seed of commands and noise (default: 123)")
+    parser.add_argument("--threads", type=int, default=2, help="MuJoCo threads (default: 2)")
+    parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    if not args.actor.is_file():
+        parser.error(f"no such file: {args.actor}")
+    result = evaluate(args.actor, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)
+    print(format_result(result))
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
