@@ -62,15 +62,16 @@ if ! fresh msgs "$msgs_hash"; then
   say "building lta_msgs with colcon"
   build_dir="$ROOT/build/colcon"
   rm -rf "$build_dir"
+  mkdir -p "$build_dir"
   # Quirk (b): ament and CMake find the wheels' packages only through these prefixes.
   if ! PATH="$VENV/bin:$PATH" AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV" \
       "$VENV/bin/colcon" --log-base "$build_dir/log" build \
       --base-paths "$ROOT/ros2_ws/src/lta_msgs" --merge-install \
       --install-base "$VENV" --build-base "$build_dir/build" \
       --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
-      > "$ROOT/build/colcon-build.log" 2>&1; then
-    tail -n 40 "$ROOT/build/colcon-build.log" >&2
-    die "colcon build of lta_msgs failed; full log: build/colcon-build.log"
+      > "$build_dir/build.log" 2>&1; then
+    tail -n 40 "$build_dir/build.log" >&2
+    die "colcon build of lta_msgs failed; full log: build/colcon/build.log"
   fi
   env -i "$VENV/bin/python" -c 'import rclpy, lta_msgs.msg' \
     || die "lta_msgs built but does not import from $VENV/bin/python"

@@ -80,6 +80,8 @@ class GaitSchedulerNode(Node):
 
     def on_state(self, msg: RobotState) -> None:
         if not self.gate.fresh(msg.header.stamp):
+            if self.gate.answer is not None:
+                self.pub.publish(self.gate.answer)
             return
         out = self.scheduler.step(
             v_cmd=self.v_cmd[None],
@@ -89,7 +91,8 @@ class GaitSchedulerNode(Node):
             base_height=np.array([msg.base_height if math.isfinite(msg.base_height) else np.nan]),
         )
         self.report(out.diagnostics.messages())
-        self.pub.publish(reference_msg(out, msg.header.stamp))
+        self.gate.answer = reference_msg(out, msg.header.stamp)
+        self.pub.publish(self.gate.answer)
 
     def report(self, problems: list[str]) -> None:
         for line in set(problems) - self.reported:

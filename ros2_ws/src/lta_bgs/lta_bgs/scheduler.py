@@ -70,6 +70,11 @@ class BGSParams:
                              f"[0, swing_height_limit={self.swing_height_limit}]")
 
 
+def beta_l(contact_ref: np.ndarray, p_x: np.ndarray, p_y: np.ndarray, p_z: np.ndarray) -> np.ndarray:
+    """(N, 16) = [c_ref, p_x, p_y, p_z], the observation of pi_L (Methods)."""
+    return np.concatenate([np.asarray(contact_ref, dtype=float), p_x, p_y, p_z], axis=1)
+
+
 @dataclass(frozen=True)
 class GaitOutput:
     """One tick of the scheduler for N robots. Leg order FL, FR, RL, RR."""
@@ -89,8 +94,7 @@ class GaitOutput:
     @property
     def beta_L(self) -> np.ndarray:
         """(N, 16) = [c_ref, p_x, p_y, p_z], the observation of pi_L (Methods)."""
-        return np.concatenate(
-            [self.contact_ref.astype(float), self.p_x, self.p_y, self.p_z], axis=1)
+        return beta_l(self.contact_ref, self.p_x, self.p_y, self.p_z)
 
     @property
     def beta_G(self) -> np.ndarray:

@@ -36,6 +36,9 @@ REGISTRY: dict[str, NodeSpec] = {
     "bridge": NodeSpec("lta_sim.bridge_node", "MuJoCo A1 simulation: sensors out, joint commands in"),
     "estimator": NodeSpec("lta_estimator.node", "state estimator: SensorState -> RobotState"),
     "bgs": NodeSpec("lta_bgs.node", "bio-inspired gait scheduler: RobotState, /cmd_vel, gait -> GaitReference"),
+    "selector": NodeSpec("lta_policies.gait_selector_node", "gait selection (π_G's home): froude or fixed rule, override"),
+    "policy": NodeSpec("lta_policies.locomotion_node", "locomotion policy π_L: GaitReference + RobotState -> JointCommand"),
+    "script": NodeSpec("lta_bringup.command_script", "plays a command script (/cmd_vel, gait overrides) on sim time"),
     "recorder": NodeSpec("lta_bringup.recorder", "MCAP recorder of every /lta topic, /cmd_vel and /clock",
                          stop_last=True),
 }
@@ -71,6 +74,14 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--no-record", action="store_true", help="do not start the recorder")
     parser.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="ROS log level of every node")
     parser.add_argument("--nodes", metavar="A,B", help="run only these nodes of the registry (comma-separated)")
+    stack = parser.add_argument_group("stack")
+    stack.add_argument("--script", type=Path, metavar="FILE",
+                       help="command script to play (YAML or CSV; default: the built-in demo, "
+                            "lta_bringup/data/demo.yaml)")
+    stack.add_argument("--selector", default="froude", metavar="NAME",
+                       help="gait selector: froude, fixed:<gait> or learned (default: froude)")
+    stack.add_argument("--policy", type=Path, metavar="FILE",
+                       help="π_L deployment weights (default: the shipped lta_policies/data/pi_L_bio.pt)")
     sim = parser.add_argument_group("simulation")
     sim.add_argument("--terrain", choices=TERRAINS, default="flat", help="terrain to spawn on (default: flat)")
     sim.add_argument("--seed", type=int, default=0, help="seed of terrain and initial state (default: 0)")
@@ -118,6 +129,12 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None) ->
         }
     if name in ("estimator", "bgs"):
         return {"control_rate": args.control_rate}
+    if name == "selector":
+        return {"selector": args.selector}
+    if name == "policy":
+        return {"policy": str(args.policy)} if args.policy else {}
+    if name == "script":
+        return {"script": str(args.script)} if args.script else {}
     if name == "recorder":
         return {"path": str(record)}
     raise KeyError(name)
@@ -147,6 +164,9 @@ def main(argv: list[str] | None = None) -> int:
     ratio = args.physics_rate / args.control_rate
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         parser.error(f"--physics-rate {args.physics_rate:g} is not a multiple of --control-rate {args.control_rate:g}")
+    for option, path in (("--script", args.script), ("--policy", args.policy)):
+        if path is not None and not path.is_file():
+            parser.error(f"{option}: no such file {path}")
     names = selected_nodes(args, parser)
     record = record_path(args, parser) if "recorder" in names else None
 

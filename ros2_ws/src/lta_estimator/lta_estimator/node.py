@@ -11,7 +11,7 @@ from geometry_msgs.msg import Quaternion
 from lta_msgs.msg import GaitReference, RobotState, SensorState
 from rclpy.node import Node
 
-from lta_estimator.estimator import StateEstimator
+from lta_estimator.estimator import EstimatedState, StateEstimator
 from lta_sim import constants, conversions
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 
@@ -36,6 +36,18 @@ def robot_state_msg(state, stamp) -> RobotState:
     return msg
 
 
+def estimated_state(msg: RobotState) -> EstimatedState:
+    """A batch of one from a RobotState message (the inverse of ``robot_state_msg``)."""
+    o = msg.orientation
+    return EstimatedState(
+        gravity_body=np.asarray(msg.gravity_body)[None], q=np.asarray(msg.q)[None],
+        omega_body=np.asarray(msg.omega_body)[None], q_dot=np.asarray(msg.q_dot)[None],
+        v_body=np.asarray(msg.v_body)[None], base_height=np.array([msg.base_height]),
+        tau=np.asarray(msg.tau)[None], contact=np.asarray(msg.contact, dtype=bool)[None],
+        orientation=np.array([[o.w, o.x, o.y, o.z]]), valid=np.array([msg.valid]),
+    )
+
+
 class EstimatorNode(Node):
     def __init__(self) -> None:
         super().__init__("lta_estimator")
@@ -58,6 +70,8 @@ class EstimatorNode(Node):
 
     def on_sensor(self, msg: SensorState) -> None:
         if not self.gate.fresh(msg.header.stamp):
+            if self.gate.answer is not None:
+                self.pub.publish(self.gate.answer)
             return
         state, diagnostics = self.core.update(conversions.sensor_data(msg), contact_prior=self.prior)
         for reason in diagnostics.reasons:
@@ -66,7 +80,8 @@ class EstimatorNode(Node):
         if valid != self.was_valid:
             self.get_logger().info("estimate valid" if valid else "estimate invalid while the filter converges")
             self.was_valid = valid
-        self.pub.publish(robot_state_msg(state, msg.header.stamp))
+        self.gate.answer = robot_state_msg(state, msg.header.stamp)
+        self.pub.publish(self.gate.answer)
 
 
 def main(args: list[str] | None = None) -> int:

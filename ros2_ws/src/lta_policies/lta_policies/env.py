@@ -25,6 +25,7 @@ from lta_estimator.estimator import EstimatedState, StateEstimator
 from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
 from lta_policies.metrics import contact_error, velocity_error
+from lta_policies.observation import joint_targets, locomotion_observation
 from lta_sim import constants as C
 from lta_sim.backend import MujocoBackend
 from lta_sim.state import GroundTruth, SensorData
@@ -153,7 +154,7 @@ class LocomotionEnv:
         t0 = time.perf_counter()
         self.last_action = self.action
         self.action = actions.detach().cpu().numpy().astype(float)
-        q_target = np.clip(C.ACTION_SCALE * self.action + C.NOMINAL_Q, C.JOINT_LOWER, C.JOINT_UPPER)
+        q_target = joint_targets(self.action)
         t1 = time.perf_counter()
         self.sensor, self.truth = self.backend.step(q_target, kp=self.kp, kd=self.kd)
         t2 = time.perf_counter()
@@ -249,10 +250,7 @@ class LocomotionEnv:
         return self.scheduler.step(self.v_cmd, self.gait, s.v_body, s.omega_body, s.base_height)
 
     def _observe(self) -> TensorDict:
-        s_vec = self.state.vector()
-        parts = [s_vec, self.v_cmd]
-        if self.cfg.variant != "no_beta":
-            parts.insert(0, self.reference.beta_L)
+        policy_obs = locomotion_observation(self.reference.beta_L, self.state.vector(), self.v_cmd, self.cfg.variant)
         truth = self.truth
         feet = feet_in_yaw_frame(truth, self.backend.terrain)
         privileged = np.concatenate([
@@ -261,7 +259,7 @@ class LocomotionEnv:
             self.reference.phase, (self.kp / C.KP)[:, None],
         ], axis=1)
         as_tensor = lambda a: torch.as_tensor(a, dtype=torch.float32, device=self.device)  # noqa: E731
-        return TensorDict({"policy": as_tensor(np.concatenate(parts, axis=1)),
+        return TensorDict({"policy": as_tensor(policy_obs),
                            "privileged": as_tensor(privileged)}, batch_size=[self.num_envs])
 
     def _reward(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:

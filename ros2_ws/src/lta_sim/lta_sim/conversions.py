@@ -120,11 +120,16 @@ def joint_command_problem(msg: JointCommand) -> str | None:
 
 
 class StampGate:
-    """Passes each stamp once, in order: a tick re-offered by the lockstep bridge (or a duplicate
-    from a late subscriber) must not advance a filter or a clock a second time."""
+    """Passes each stamp once, in order, and remembers what the node answered to it.
+
+    The lockstep bridge re-offers a tick nobody answered (a message lost to DDS discovery, say).
+    A node that sees a stamp again must not advance its filter or clock a second time, but must
+    answer again, or the chain downstream would wait forever: ``answer`` is its last output.
+    """
 
     def __init__(self) -> None:
         self.last: float | None = None
+        self.answer = None
 
     def fresh(self, stamp_msg: Time) -> bool:
         t = seconds(stamp_msg)
@@ -132,6 +137,3 @@ class StampGate:
             return False
         self.last = t
         return True
-
-    def reset(self) -> None:
-        self.last = None

@@ -1,0 +1,106 @@
+"""The gait-selection node (π_G's home): picks Γ each control tick and publishes GaitCommand.
+
+Selectors (parameter ``selector``):
+- ``froude``: the rule of the authors' earlier scheduler, driven by the commanded speed's Froude
+  number Fr = |v_cmd|^2 / (g h): stand at (near) zero command, trot below ``run_froude``, run above.
+- ``fixed:<gait>``: always that gait (e.g. ``fixed:bound``); stand at zero command.
+- ``learned``: π_G. No π_G has been trained yet, so this selector refuses to start.
+A GaitCommand on /lta/gait_override wins while set; one with gait AUTO releases it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Twist
+from lta_msgs.msg import GaitCommand, RobotState
+from rclpy.node import Node
+
+from lta_bgs.gaits import NAMES, NUM_GAITS, RUN, STAND, TROT, parse_gait
+from lta_bgs.transitions import froude_number
+from lta_sim import constants, conversions
+from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
+
+RELIABLE = reliable_qos()
+STILL = 0.05          # |v_cmd| [m/s] and |omega_cmd| [rad/s] below this count as "stand still"
+RUN_FROUDE = 0.35     # trot -> run above this Froude number (v ~ 1.17 m/s for h = 0.4 m)
+
+
+def froude_gait(v_cmd: np.ndarray, run_froude: float = RUN_FROUDE) -> int:
+    if np.all(np.abs(v_cmd) < STILL):
+        return STAND
+    fr = float(froude_number(v_cmd[:2], constants.LEG_LENGTH))
+    return RUN if fr > run_froude else TROT
+
+
+class GaitSelectorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("lta_gait_selector")
+        selector = self.declare_parameter("selector", "froude").value
+        self.run_froude = float(self.declare_parameter("run_froude", RUN_FROUDE).value)
+        self.fixed: int | None = None
+        if selector.startswith("fixed:"):
+            try:
+                self.fixed = parse_gait(selector.split(":", 1)[1])
+            except ValueError as error:
+                raise NodeConfigError(str(error)) from error
+        elif selector == "learned":
+            raise NodeConfigError("selector 'learned' needs a trained π_G checkpoint, and none exists yet; "
+                                  "use 'froude' or 'fixed:<gait>'")
+        elif selector != "froude":
+            raise NodeConfigError(f"unknown selector '{selector}'; valid: froude, fixed:<gait>, learned")
+        self.selector = selector
+        self.v_cmd = np.zeros(3)
+        self.override: int | None = None
+        self.gate = conversions.StampGate()
+        self.last: int | None = None
+        self.pub = self.create_publisher(GaitCommand, "/lta/gait_command", RELIABLE)
+        self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
+        self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
+        self.create_subscription(GaitCommand, "/lta/gait_override", self.on_override, RELIABLE)
+        self.get_logger().info(f"gait selector '{selector}'")
+
+    def on_cmd_vel(self, msg: Twist) -> None:
+        v = np.array([msg.linear.x, msg.linear.y, msg.angular.z])
+        if np.all(np.isfinite(v)):
+            self.v_cmd = v
+
+    def on_override(self, msg: GaitCommand) -> None:
+        if msg.gait == GaitCommand.AUTO:
+            if self.override is not None:
+                self.get_logger().info(f"override released: back to '{self.selector}'")
+            self.override = None
+        elif msg.gait < NUM_GAITS:
+            self.override = int(msg.gait)
+            self.get_logger().info(f"override: {NAMES[msg.gait]}")
+        else:
+            self.get_logger().warning(f"rejected override with unknown gait id {msg.gait}")
+
+    def choose(self) -> tuple[int, int]:
+        if self.override is not None:
+            return self.override, GaitCommand.SOURCE_OVERRIDE
+        if self.fixed is not None:
+            still = np.all(np.abs(self.v_cmd) < STILL)
+            return (STAND if still else self.fixed), GaitCommand.SOURCE_RULE
+        return froude_gait(self.v_cmd, self.run_froude), GaitCommand.SOURCE_RULE
+
+    def on_state(self, msg: RobotState) -> None:
+        if not self.gate.fresh(msg.header.stamp):
+            if self.gate.answer is not None:
+                self.pub.publish(self.gate.answer)
+            return
+        gait, source = self.choose()
+        if gait != self.last:
+            self.get_logger().info(f"gait: {NAMES[gait]}")
+            self.last = gait
+        command = GaitCommand(gait=gait, source=source)
+        command.header.stamp = msg.header.stamp
+        self.gate.answer = command
+        self.pub.publish(command)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(GaitSelectorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
