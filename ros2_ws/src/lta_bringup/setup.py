@@ -19,6 +19,7 @@ setup(
             "recorder = lta_bringup.recorder:main",
             "run = lta_bringup.run:main",
             "bag = lta_bringup.bag:main",
+            "command_script = lta_bringup.command_script:main",
         ],
     },
 )

@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>lta_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>lta_sim</exec_depend>
   <exec_depend>lta_estimator</exec_depend>
   <exec_depend>lta_bgs</exec_depend>

@@ -16,6 +16,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "locomotion_policy = lta_policies.locomotion_node:main",
+            "gait_selector = lta_policies.gait_selector_node:main",
+            "train = lta_policies.train:main",
         ],
     },
 )

@@ -68,5 +68,5 @@ def test_cli_help_explains_every_option():
     result = run_cli("--help")
     assert result.returncode == 0
     for option in ("--duration", "--record", "--no-record", "--log-level", "--nodes", "--terrain",
-                   "--seed", "--mode", "--control-rate", "--physics-rate"):
+                   "--seed", "--mode", "--control-rate", "--physics-rate", "--script", "--selector", "--policy"):
         assert option in result.stdout

@@ -1,0 +1,89 @@
+"""The gait-selector and π_L nodes, run in-process."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from geometry_msgs.msg import Twist  # noqa: E402
+from lta_msgs.msg import GaitCommand, GaitReference, JointCommand, RobotState  # noqa: E402
+
+from lta_bgs.gaits import BOUND, RUN, STAND, TROT  # noqa: E402
+from lta_policies.gait_selector_node import GaitSelectorNode, froude_gait  # noqa: E402
+from lta_policies.locomotion_node import RELIABLE, LocomotionPolicyNode  # noqa: E402
+from lta_sim import constants, conversions  # noqa: E402
+from lta_sim.node_runtime import NodeConfigError  # noqa: E402
+from lta_sim.testing import in_process, spin_for, spin_until  # noqa: E402
+
+
+def test_froude_rule_stands_trots_and_runs():
+    assert froude_gait(np.zeros(3)) == STAND
+    assert froude_gait(np.array([0.5, 0.0, 0.0])) == TROT
+    assert froude_gait(np.array([1.5, 0.0, 0.0])) == RUN
+    assert froude_gait(np.array([0.0, 0.0, 0.5])) == TROT  # turning on the spot is not standing
+
+
+def state_at(k: int) -> RobotState:
+    msg = RobotState(base_height=constants.NOMINAL_BASE_HEIGHT, valid=True)
+    msg.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
+    msg.gravity_body = np.array([0.0, 0.0, 1.0])
+    msg.q = constants.NOMINAL_Q.astype(float)
+    msg.contact = [True] * 4
+    return msg
+
+
+def test_override_wins_and_auto_releases_it():
+    with in_process(GaitSelectorNode) as (executor, probe, selector):
+        got: list[GaitCommand] = []
+        probe.create_subscription(GaitCommand, "/lta/gait_command", got.append, RELIABLE)
+        pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
+        pub_override = probe.create_publisher(GaitCommand, "/lta/gait_override", RELIABLE)
+        pub_cmd = probe.create_publisher(Twist, "/cmd_vel", RELIABLE)
+        spin_until(executor, lambda: pub_state.get_subscription_count() and pub_override.get_subscription_count()
+                   and pub_cmd.get_subscription_count())
+        cmd = Twist()
+        cmd.linear.x = 0.5
+        pub_cmd.publish(cmd)
+        spin_for(executor, 10)
+        for k, override in enumerate([None, BOUND, None, GaitCommand.AUTO]):
+            if override is not None:
+                pub_override.publish(GaitCommand(gait=override))
+                spin_for(executor, 10)
+            pub_state.publish(state_at(k))
+            spin_until(executor, lambda: len(got) > k)
+        assert [g.gait for g in got] == [TROT, BOUND, BOUND, TROT]
+        assert got[1].source == GaitCommand.SOURCE_OVERRIDE and got[3].source == GaitCommand.SOURCE_RULE
+
+
+def test_learned_selector_refuses_without_a_checkpoint():
+    rclpy.init(args=["--ros-args", "-p", "selector:=learned"])
+    try:
+        with pytest.raises(NodeConfigError, match="no trained π_G|none exists"):
+            GaitSelectorNode()
+    finally:
+        rclpy.try_shutdown()
+
+
+def test_policy_answers_each_tick_once_both_inputs_arrived_in_either_order():
+    with in_process(LocomotionPolicyNode) as (executor, probe, policy):
+        commands: list[JointCommand] = []
+        probe.create_subscription(JointCommand, "/lta/joint_command", commands.append, RELIABLE)
+        pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
+        pub_ref = probe.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
+        spin_until(executor, lambda: pub_state.get_subscription_count() and pub_ref.get_subscription_count())
+        for k in range(4):
+            ref = GaitReference(contact_ref=[True] * 4)
+            ref.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
+            first, second = ((pub_state, state_at(k)), (pub_ref, ref)) if k % 2 else ((pub_ref, ref), (pub_state, state_at(k)))
+            first[0].publish(first[1])
+            spin_for(executor, 5)
+            assert len(commands) == k  # half a tick: no answer yet
+            second[0].publish(second[1])
+            spin_until(executor, lambda: len(commands) > k)
+        stamps = [conversions.seconds(c.header.stamp) for c in commands]
+        assert stamps == pytest.approx([k * constants.CONTROL_DT for k in range(4)])
+        assert all(len(c.position) == 12 and np.all(np.isfinite(c.position)) for c in commands)
+        pub_ref.publish(ref)  # a re-offered tick is answered again, with the same command
+        spin_until(executor, lambda: len(commands) > 4)
+        assert list(commands[4].position) == list(commands[3].position)
