@@ -12,7 +12,7 @@ from lta_msgs.msg import GaitCommand, GaitReference, RobotState  # noqa: E402
 from lta_bgs.gaits import DUTY, TROT  # noqa: E402
 from lta_bgs.node import RELIABLE, GaitSchedulerNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.testing import in_process, spin_for, spin_until  # noqa: E402
+from lta_sim.testing import in_process, spin_for, spin_until, wait_for_subscribers  # noqa: E402
 
 
 def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected():
@@ -26,8 +26,7 @@ def check_node(executor, probe, bgs):
     pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
     pub_gait = probe.create_publisher(GaitCommand, "/lta/gait_command", RELIABLE)
     pub_cmd = probe.create_publisher(Twist, "/cmd_vel", RELIABLE)
-    spin_until(executor, lambda: pub_state.get_subscription_count() and pub_gait.get_subscription_count()
-               and pub_cmd.get_subscription_count())
+    wait_for_subscribers(executor, pub_state, pub_gait, pub_cmd)
     cmd = Twist()
     cmd.linear.x = 0.5
     pub_cmd.publish(cmd)

@@ -14,7 +14,7 @@ from lta_policies.gait_selector_node import GaitSelectorNode, froude_gait  # noq
 from lta_policies.locomotion_node import RELIABLE, LocomotionPolicyNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
 from lta_sim.node_runtime import NodeConfigError  # noqa: E402
-from lta_sim.testing import in_process, spin_for, spin_until  # noqa: E402
+from lta_sim.testing import in_process, spin_for, spin_until, wait_for_subscribers  # noqa: E402
 
 
 def test_froude_rule_stands_trots_and_runs():
@@ -40,8 +40,7 @@ def test_override_wins_and_auto_releases_it():
         pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
         pub_override = probe.create_publisher(GaitCommand, "/lta/gait_override", RELIABLE)
         pub_cmd = probe.create_publisher(Twist, "/cmd_vel", RELIABLE)
-        spin_until(executor, lambda: pub_state.get_subscription_count() and pub_override.get_subscription_count()
-                   and pub_cmd.get_subscription_count())
+        wait_for_subscribers(executor, pub_state, pub_override, pub_cmd)
         cmd = Twist()
         cmd.linear.x = 0.5
         pub_cmd.publish(cmd)
@@ -71,7 +70,7 @@ def test_policy_answers_each_tick_once_both_inputs_arrived_in_either_order():
         probe.create_subscription(JointCommand, "/lta/joint_command", commands.append, RELIABLE)
         pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
         pub_ref = probe.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
-        spin_until(executor, lambda: pub_state.get_subscription_count() and pub_ref.get_subscription_count())
+        wait_for_subscribers(executor, pub_state, pub_ref)
         for k in range(4):
             ref = GaitReference(contact_ref=[True] * 4)
             ref.header.stamp = conversions.stamp(k * constants.CONTROL_DT)

@@ -38,3 +38,8 @@ def spin_until(executor, predicate: Callable[[], object], max_spins: int = 2000)
 def spin_for(executor, spins: int) -> None:
     for _ in range(spins):
         executor.spin_once(timeout_sec=0.01)
+
+
+def wait_for_subscribers(executor, *publishers) -> None:
+    """Spin until every publisher is matched with at least one subscription (DDS discovery)."""
+    spin_until(executor, lambda: all(p.get_subscription_count() > 0 for p in publishers))
