@@ -105,8 +105,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"[train] {args.policy}/{args.variant}: {args.envs} envs x {args.steps} steps = "
           f"{args.envs * args.steps} samples per iteration, {args.iterations} iterations -> {run_dir}", flush=True)
     started = time.time()
-    runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=checkpoint is None)
+    try:
+        runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=checkpoint is None)
+    except KeyboardInterrupt:
+        print(f"[train] interrupted at iteration {runner.current_learning_iteration}; saving", flush=True)
     wall = time.time() - started
+    iterations_done = runner.current_learning_iteration - start_iteration + 1  # both ends count
     final = run_dir / f"model_{runner.current_learning_iteration}.pt"
     runner.save(str(final))
     export_actor(runner, run_dir / "actor.pt")
@@ -118,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         "command": " ".join([Path(sys.executable).name, "-m", "lta_policies.train", *(argv or sys.argv[1:])]),
         "commit": git_commit(), "seed": args.seed, "start_iteration": start_iteration,
         "end_iteration": runner.current_learning_iteration,
-        "samples": args.envs * args.steps * args.iterations, "wall_time_s": round(wall, 1),
+        "samples": args.envs * args.steps * iterations_done, "wall_time_s": round(wall, 1),
         "env_physics_share": round(physics_share, 3), "device": args.device, "threads": args.threads,
     })
     provenance_path.write_text(json.dumps(previous, indent=2))

@@ -11,6 +11,7 @@ import torch
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.ppo_config import load_actor
 from lta_policies.evaluate import main as evaluate_main
+from lta_policies.ship import main as ship_main
 from lta_policies.train import main as train_main
 
 
@@ -57,3 +58,9 @@ def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
     result = json.loads(out.read_text())
     assert set(result["gaits"]) == {"stand", "trot", "run", "bound", "pronk", "limp", "amble", "hop"}
     assert all(0.0 <= g["contact_match_pct"] <= 100.0 for g in result["gaits"].values())
+
+    assert ship_main([str(run), "--out-dir", str(tmp_path / "ship"), "--name", "pi",
+                      "--robots-per-gait", "1", "--seconds", "1"]) == 0
+    record = json.loads((tmp_path / "ship" / "pi.json").read_text())
+    assert record["iteration"] == 1 and record["samples"] == 2 * 8 * 8 and record["seed"] == 0
+    assert record["command"].endswith("--runs-dir " + str(tmp_path)) and "trot" in record["evaluation"]["gaits"]
