@@ -174,8 +174,21 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     code = Orchestrator(nodes).run(args.duration)
     if record is not None:
-        print(f"[run] recording: {record}  (inspect: python -m lta_bringup.bag info {record})", flush=True)
+        print_summary(record)
     return code
+
+
+def print_summary(record: Path) -> None:
+    """The one-screen summary of a run, computed from its recording."""
+    from lta_bringup.analyze import compute_metrics, format_table, read_recording
+
+    print(f"[run] recording: {record}", flush=True)
+    try:
+        print(format_table(compute_metrics(read_recording(record))["table"]), flush=True)
+    except ValueError as error:
+        print(f"[run] no summary: {error}", flush=True)
+    print(f"[run] analyse: python -m lta_bringup.analyze {record} -o {record.with_suffix('')}_analysis"
+          f"   inspect: python -m lta_bringup.bag info {record}", flush=True)
 
 
 if __name__ == "__main__":

@@ -39,6 +39,11 @@ HIP_POSITIONS = np.stack([LEG_FRONT * HIP_OFFSET_X, LEG_SIDE * HIP_OFFSET_Y, np.
 
 TOTAL_MASS = 12.458           # sum of the URDF's link masses [kg]
 TRUNK_MASS = 4.713            # [kg]
+TRUNK_INERTIA = np.array([    # about the trunk's centre of mass, trunk axes [kg m^2]
+    [0.01683993, 8.3902e-05, 0.000597679],
+    [8.3902e-05, 0.056579028, 2.5134e-05],
+    [0.000597679, 2.5134e-05, 0.064713601],
+])
 GRAVITY = 9.81                # [m/s^2]
 
 # --- limits (a1.urdf, per joint of one leg: hip, thigh, calf) ---------------------------------

@@ -24,6 +24,16 @@ def test_total_mass_within_1_percent_of_the_urdf_sum(model):
         urdf_sum, rel=0.01)
 
 
+def test_trunk_inertia_constant_is_the_urdf_trunk(model):
+    trunk = next(link for link in ET.parse(A1_URDF).getroot().iter("link") if link.get("name") == C.URDF_BASE_LINK)
+    i = {k: float(v) for k, v in trunk.find("inertial/inertia").attrib.items()}
+    urdf = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]], [i["ixz"], i["iyz"], i["izz"]]])
+    assert np.array_equal(C.TRUNK_INERTIA, urdf)
+    # MuJoCo keeps the principal moments (the trunk plus the 1 g IMU link merged into it).
+    principal = np.sort(np.linalg.eigvalsh(urdf))
+    assert np.sort(model.body_inertia[model.body(C.URDF_BASE_LINK).id]) == pytest.approx(principal, rel=0.01)
+
+
 def test_actuators_are_the_joints_in_constants_order_with_paper_gains(model):
     names = [model.actuator(i).name for i in range(model.nu)]
     assert names == list(C.JOINT_NAMES)
