@@ -96,12 +96,20 @@ class CommandScriptNode(Node):
         except ValueError as error:
             raise NodeConfigError(str(error)) from error
         self.gait: int | None = None
+        self.yielded = False
         self.pub_cmd = self.create_publisher(Twist, "/cmd_vel", RELIABLE)
         self.pub_gait = self.create_publisher(GaitCommand, "/lta/gait_override", RELIABLE)
         self.create_subscription(Clock, "/clock", self.on_clock, RELIABLE)
         self.get_logger().info(f"playing {path} ({self.steps[-1].t:g} s)")
 
     def on_clock(self, msg: Clock) -> None:
+        others = self.count_publishers("/cmd_vel") > 1
+        if others != self.yielded:
+            self.yielded = others
+            self.get_logger().info("another node publishes /cmd_vel: following it, script paused" if others
+                                   else "no other /cmd_vel publisher: script resumed")
+        if others:
+            return
         step = step_at(self.steps, conversions.seconds(msg.clock))
         cmd = Twist()
         cmd.linear.x, cmd.linear.y, cmd.angular.z = step.vx, step.vy, step.wz

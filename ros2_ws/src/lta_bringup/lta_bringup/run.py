@@ -16,6 +16,7 @@ from pathlib import Path
 
 from lta_bringup.orchestrator import NodeProcess, Orchestrator
 from lta_sim import constants
+from lta_sim.node_runtime import display_problem
 from lta_sim.terrain import TERRAINS
 
 LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
@@ -78,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
     stack.add_argument("--script", type=Path, metavar="FILE",
                        help="command script to play (YAML or CSV; default: the built-in demo, "
                             "lta_bringup/data/demo.yaml)")
+    stack.add_argument("--teleop", action="store_true",
+                       help="no command script: drive with `python -m lta_bringup.teleop` from another terminal "
+                            "(any /cmd_vel publisher also pauses the script)")
     stack.add_argument("--selector", default="froude", metavar="NAME",
                        help="gait selector: froude, fixed:<gait> or learned (default: froude)")
     stack.add_argument("--policy", type=Path, metavar="FILE",
@@ -88,6 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--mode", choices=MODES, default="lockstep",
                      help="lockstep: advance one control period per received command (reproducible); "
                           "realtime: wall clock, latest command, like hardware (default: lockstep)")
+    sim.add_argument("--viewer", action="store_true",
+                     help="show the robot in MuJoCo's interactive viewer (needs a display)")
     sim.add_argument("--control-rate", type=positive_float, default=1.0 / constants.CONTROL_DT, metavar="HZ",
                      help=f"control (policy) rate (default: {1.0 / constants.CONTROL_DT:g})")
     sim.add_argument("--physics-rate", type=positive_float, default=1.0 / constants.PHYSICS_DT, metavar="HZ",
@@ -103,8 +109,9 @@ def selected_nodes(args: argparse.Namespace, parser: argparse.ArgumentParser) ->
         if unknown:
             parser.error(f"unknown node(s) {', '.join(unknown)}; known: {', '.join(REGISTRY)}")
         names = [n for n in names if n in wanted]
-    if args.no_record and "recorder" in names:
-        names.remove("recorder")
+    for flag, node in ((args.no_record, "recorder"), (args.teleop, "script")):
+        if flag and node in names:
+            names.remove(node)
     return names
 
 
@@ -125,7 +132,7 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None) ->
             "terrain": args.terrain, "seed": args.seed, "mode": args.mode,
             "control_rate": args.control_rate, "physics_rate": args.physics_rate,
             # With no controller in the stack, the bridge holds the nominal stand pose itself.
-            "stand_without_commands": True,
+            "stand_without_commands": True, "viewer": args.viewer,
         }
     if name in ("estimator", "bgs"):
         return {"control_rate": args.control_rate}
@@ -167,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
     for option, path in (("--script", args.script), ("--policy", args.policy)):
         if path is not None and not path.is_file():
             parser.error(f"{option}: no such file {path}")
+    if args.viewer and display_problem():
+        parser.error(display_problem())
     names = selected_nodes(args, parser)
     record = record_path(args, parser) if "recorder" in names else None
 

@@ -68,5 +68,14 @@ def test_cli_help_explains_every_option():
     result = run_cli("--help")
     assert result.returncode == 0
     for option in ("--duration", "--record", "--no-record", "--log-level", "--nodes", "--terrain",
-                   "--seed", "--mode", "--control-rate", "--physics-rate", "--script", "--selector", "--policy"):
+                   "--seed", "--mode", "--control-rate", "--physics-rate", "--script", "--selector", "--policy",
+                   "--teleop", "--viewer"):
         assert option in result.stdout
+
+
+def test_viewer_without_a_display_fails_with_one_clear_line(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    result = run_cli("sim", "--viewer")
+    assert result.returncode == 2 and "no display" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1

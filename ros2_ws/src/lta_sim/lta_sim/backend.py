@@ -243,6 +243,11 @@ class MujocoBackend(Backend):
             if trunk_mass_offset is not None:
                 model.body_mass[self._trunk] = self.model.body_mass[self._trunk] + trunk_mass_offset[row]
 
+    def fill_data(self, env_id: int, data: mujoco.MjData) -> None:
+        """Put robot env_id's current state into ``data`` (for a viewer or a renderer)."""
+        mujoco.mj_setState(self.models[env_id], data, self._obs_state[env_id], _FULL)
+        mujoco.mj_forward(self.models[env_id], data)
+
     # --- helpers ------------------------------------------------------------------------------
     def _ids(self, env_ids) -> np.ndarray:
         return np.arange(self.num_envs) if env_ids is None else np.atleast_1d(env_ids)

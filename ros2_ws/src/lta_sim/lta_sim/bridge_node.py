@@ -27,7 +27,7 @@ from std_srvs.srv import Trigger
 
 from lta_sim import constants, conversions
 from lta_sim.backend import MujocoBackend
-from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_sim.node_runtime import NodeConfigError, display_problem, reliable_qos, run_node
 from lta_sim.terrain import TERRAINS
 
 MODES = ("lockstep", "realtime")
@@ -46,6 +46,7 @@ class BridgeNode(Node):
         self.speed = float(self.declare_parameter("speed", 1.0).value)
         self.watchdog_timeout = float(self.declare_parameter("watchdog_timeout", 0.05).value)
         self.stand_without_commands = bool(self.declare_parameter("stand_without_commands", False).value)
+        viewer = bool(self.declare_parameter("viewer", False).value)
 
         if self.terrain not in TERRAINS:
             raise NodeConfigError(f"unknown terrain '{self.terrain}'; valid: {', '.join(TERRAINS)}")
@@ -58,6 +59,8 @@ class BridgeNode(Node):
             raise NodeConfigError(f"physics_rate {physics_rate} is not a multiple of control_rate {control_rate}")
         if self.speed < 0:
             raise NodeConfigError(f"speed must be >= 0, got {self.speed}")
+        if viewer and display_problem():
+            raise NodeConfigError(display_problem())
 
         self.backend = MujocoBackend(
             num_envs=1, terrain=self.terrain, seed=self.seed,
@@ -80,6 +83,7 @@ class BridgeNode(Node):
         self.create_service(Trigger, "/lta/sim/reset", self.on_reset)
 
         self.sensor, self.truth = self.backend.reset(seed=self.seed, terrain=self.terrain)
+        self.viewer = self.open_viewer() if viewer else None
         self.publish()
         if self.mode == "lockstep":
             # Re-offer a tick nobody answered: a controller that started after it was published
@@ -178,7 +182,22 @@ class BridgeNode(Node):
         self.fallen = fallen
         self.publish()
 
+    def open_viewer(self):
+        import mujoco
+        import mujoco.viewer
+
+        self.view_data = mujoco.MjData(self.backend.model)
+        self.backend.fill_data(0, self.view_data)
+        return mujoco.viewer.launch_passive(self.backend.model, self.view_data)
+
+    def close(self) -> None:
+        if self.viewer is not None:
+            self.viewer.close()
+
     def publish(self) -> None:
+        if self.viewer is not None and self.viewer.is_running():
+            self.backend.fill_data(0, self.view_data)
+            self.viewer.sync()
         self.last_publish_wall = time.monotonic()
         t = self.sim_time
         clock = Clock()

@@ -17,6 +17,14 @@ READY_LINE = "[lta] node ready"
 DISCOVERY_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
 
 
+def display_problem() -> str | None:
+    """Why no interactive window can open here, or None when a display exists."""
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return None
+    return ("no display (DISPLAY and WAYLAND_DISPLAY are unset), so the MuJoCo viewer cannot open; "
+            "run without --viewer and watch the recording (Foxglove) or render it offline")
+
+
 def reliable_qos(depth: int = 10):
     """The QoS of LTA's control topics: reliable (a lost tick would stall lockstep), volatile."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
