@@ -94,6 +94,19 @@ class Orchestrator:
             self.check_alive()
             time.sleep(0.05)
 
+    def cpu_report(self, wall_s: float) -> str:
+        """Each node's CPU time as a share of one core over the run (Linux /proc)."""
+        tick = os.sysconf("SC_CLK_TCK")
+        shares = []
+        for node in self.nodes:
+            try:
+                fields = open(f"/proc/{node.process.pid}/stat").read().rsplit(")", 1)[1].split()
+                cpu_s = (int(fields[11]) + int(fields[12])) / tick  # utime + stime
+                shares.append(f"{node.name} {100 * cpu_s / wall_s:.0f} %")
+            except (OSError, IndexError, ValueError):
+                shares.append(f"{node.name} ?")
+        return "cpu (share of one core): " + ", ".join(shares)
+
     def stop(self) -> None:
         first = [n for n in self.nodes if not n.stop_last]
         last = [n for n in self.nodes if n.stop_last]
@@ -123,7 +136,11 @@ class Orchestrator:
             self.start()
             self.wait_ready()
             self.log("run", f"all {len(self.nodes)} nodes ready: {', '.join(n.name for n in self.nodes)}")
-            self.supervise(duration_s)
+            started = time.monotonic()
+            try:
+                self.supervise(duration_s)
+            finally:
+                self.log("run", self.cpu_report(time.monotonic() - started))
             self.log("run", f"duration of {duration_s:g} s reached; stopping")
             return 0
         except KeyboardInterrupt:

@@ -92,6 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--mode", choices=MODES, default="lockstep",
                      help="lockstep: advance one control period per received command (reproducible); "
                           "realtime: wall clock, latest command, like hardware (default: lockstep)")
+    sim.add_argument("--speed", type=float, default=1.0, metavar="X",
+                     help="lockstep: at most X times real time; 0 = as fast as the nodes answer (default: 1)")
     sim.add_argument("--viewer", action="store_true",
                      help="show the robot in MuJoCo's interactive viewer (needs a display)")
     sim.add_argument("--control-rate", type=positive_float, default=1.0 / constants.CONTROL_DT, metavar="HZ",
@@ -132,7 +134,7 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None) ->
             "terrain": args.terrain, "seed": args.seed, "mode": args.mode,
             "control_rate": args.control_rate, "physics_rate": args.physics_rate,
             # With no controller in the stack, the bridge holds the nominal stand pose itself.
-            "stand_without_commands": True, "viewer": args.viewer,
+            "stand_without_commands": True, "viewer": args.viewer, "speed": args.speed,
         }
     if name in ("estimator", "bgs"):
         return {"control_rate": args.control_rate}
@@ -174,6 +176,8 @@ def main(argv: list[str] | None = None) -> int:
     for option, path in (("--script", args.script), ("--policy", args.policy)):
         if path is not None and not path.is_file():
             parser.error(f"{option}: no such file {path}")
+    if args.speed < 0:
+        parser.error(f"--speed must be >= 0, got {args.speed:g}")
     if args.viewer and display_problem():
         parser.error(display_problem())
     names = selected_nodes(args, parser)

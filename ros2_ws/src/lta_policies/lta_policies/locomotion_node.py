@@ -37,6 +37,8 @@ class LocomotionPolicyNode(Node):
             raise NodeConfigError(f"unknown variant '{self.variant}'; valid: {', '.join(VARIANTS)}")
         if not path.is_file():
             raise NodeConfigError(f"no policy file {path}")
+        # One thread: a 69-input MLP gains nothing from more, and idle OpenMP workers spin.
+        torch.set_num_threads(1)
         self.actor = load_actor(path)
         if self.actor.obs_dim != observation_dim(self.variant):
             raise NodeConfigError(f"{path} takes {self.actor.obs_dim} inputs; variant '{self.variant}' "

@@ -35,6 +35,11 @@ RELIABLE = reliable_qos()
 HEARTBEAT_S = 0.25
 
 
+def tick_key(t: float) -> int:
+    """A tick's time as integer nanoseconds: float seconds do not survive the stamp round trip."""
+    return int(round(t * 1e9))
+
+
 class BridgeNode(Node):
     def __init__(self) -> None:
         super().__init__("lta_bridge")
@@ -73,6 +78,11 @@ class BridgeNode(Node):
         self.last_command_wall = None
         self.damping = False
         self.fallen = False
+        # Tick statistics, printed at shutdown: sensor-to-command latency, missed ticks, speed.
+        self.offered_wall: dict[int, float] = {}
+        self.latencies: list[float] = []
+        self.ticks = self.missed = 0
+        self.started_wall = time.monotonic()
 
         self.pub_sensor = self.create_publisher(SensorState, "/lta/sensor_state", RELIABLE)
         self.pub_imu = self.create_publisher(Imu, "/lta/imu", RELIABLE)
@@ -113,6 +123,9 @@ class BridgeNode(Node):
             return
         self.command = msg
         self.last_command_wall = time.monotonic()
+        offered = self.offered_wall.pop(tick_key(conversions.seconds(msg.header.stamp)), None)
+        if offered is not None:
+            self.latencies.append(self.last_command_wall - offered)
         if self.mode == "lockstep":
             stamp = conversions.seconds(msg.header.stamp)
             if abs(stamp - self.sim_time) < 0.5 * self.control_dt:
@@ -167,11 +180,14 @@ class BridgeNode(Node):
         self.damping = stale
         if stale:
             return self.sensor.q[0], 0.0, constants.DAMPING_KD
+        if abs(conversions.seconds(self.command.header.stamp) - self.sim_time) > 0.5 * self.control_dt:
+            self.missed += 1  # the controllers have not answered the last tick in time
         return self.command_target(self.command)
 
     def advance(self, q: np.ndarray, kp: float, kd: float) -> None:
         """One control period towards joint targets ``q`` with gains ``kp``, ``kd``."""
         self.pending = None
+        self.ticks += 1
         self.sensor, self.truth = self.backend.step(
             np.asarray(q, dtype=float)[None], kp=np.array([kp]), kd=np.array([kd]))
         fallen = bool(self.truth.fallen[0])
@@ -193,6 +209,16 @@ class BridgeNode(Node):
     def close(self) -> None:
         if self.viewer is not None:
             self.viewer.close()
+        print(self.tick_report(), flush=True)
+
+    def tick_report(self) -> str:
+        wall = time.monotonic() - self.started_wall
+        line = (f"tick stats: {self.ticks} ticks, {self.missed} missed, real-time factor "
+                f"{self.sim_time / wall:.2f}")
+        if self.latencies:
+            p50, p99 = np.percentile(np.array(self.latencies) * 1e3, [50, 99])
+            line += f", sensor-to-command latency p50 {p50:.2f} ms, p99 {p99:.2f} ms"
+        return line
 
     def publish(self) -> None:
         if self.viewer is not None and self.viewer.is_running():
@@ -207,6 +233,9 @@ class BridgeNode(Node):
         self.pub_imu.publish(conversions.imu_msg(self.sensor, t))
         self.pub_joints.publish(conversions.joint_state_msg(self.sensor, t))
         # SensorState last: in lockstep its arrival starts the next tick of the controllers.
+        self.offered_wall.setdefault(tick_key(t), self.last_publish_wall)
+        if len(self.offered_wall) > 100:  # ticks nobody answered
+            self.offered_wall.pop(min(self.offered_wall))
         self.pub_sensor.publish(conversions.sensor_state_msg(self.sensor, t))
 
 

@@ -41,22 +41,39 @@ def apply_discovery_defaults() -> None:
         os.environ.setdefault(key, value)
 
 
+EXECUTORS = ("single", "events")
+
+
+def make_executor():
+    """rclpy's executor named by LTA_EXECUTOR: "single" (default) or "events" (EventsExecutor)."""
+    name = os.environ.get("LTA_EXECUTOR", "single")
+    if name == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if name != "single":
+        raise NodeConfigError(f"LTA_EXECUTOR={name!r}; valid: {', '.join(EXECUTORS)}")
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor()
+
+
 def run_node(make_node: Callable[[], "rclpy.node.Node"], args: list[str] | None = None) -> int:
     """rclpy.init, build the node, announce readiness, spin until Ctrl-C or shutdown."""
     apply_discovery_defaults()
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=args)
     node = None
     try:
         try:
+            executor = make_executor()
             node = make_node()
         except NodeConfigError as error:
             print(f"error: {error}", file=sys.stderr, flush=True)
             return 2
         print(READY_LINE, flush=True)
-        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
