@@ -84,6 +84,8 @@ class Recorder(Node):
         self.counts: dict[str, int] = {}
         self.subscriptions_by_topic = {}
         self.closed = False
+        # After SIGINT, keep writing what the subscriptions have already received.
+        self.drain_seconds = float(self.declare_parameter("drain_seconds", 0.5).value)
 
         self.discover()
         self.create_timer(discovery_period, self.discover)

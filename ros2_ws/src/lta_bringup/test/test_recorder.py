@@ -33,7 +33,9 @@ COUNT = 150
 def start_recorder(path: Path, flush_period: float = 1.0) -> subprocess.Popen:
     proc = subprocess.Popen(
         [sys.executable, "-m", "lta_bringup.recorder", "--ros-args",
-         "-p", f"path:={path}", "-p", f"flush_period:={flush_period}", "-p", "chunk_size:=65536"],
+         "-p", f"path:={path}", "-p", f"flush_period:={flush_period}", "-p", "chunk_size:=65536",
+         # Only this test's topics: other tests' nodes may share the ROS domain.
+         "-p", "topic_prefixes:=['/lta/test/']", "-p", "topics:=['/cmd_vel']"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
     )
     deadline = time.monotonic() + 30

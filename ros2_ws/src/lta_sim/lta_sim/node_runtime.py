@@ -7,7 +7,10 @@ starts the clock of the run; lta_sim holds this because every other package depe
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
+import time
 from typing import Callable
 
 READY_LINE = "[lta] node ready"
@@ -59,12 +62,20 @@ def make_executor():
 
 
 def run_node(make_node: Callable[[], "rclpy.node.Node"], args: list[str] | None = None) -> int:
-    """rclpy.init, build the node, announce readiness, spin until Ctrl-C or shutdown."""
+    """rclpy.init, build the node, announce readiness, spin until SIGINT / SIGTERM.
+
+    The signals only set a flag: the node then keeps spinning for its ``drain_seconds`` (the
+    recorder uses this to write what is already queued), and ``close()`` runs before rclpy shuts
+    down, while the node can still publish and log.
+    """
     apply_discovery_defaults()
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
     node = None
     try:
         try:
@@ -75,9 +86,11 @@ def run_node(make_node: Callable[[], "rclpy.node.Node"], args: list[str] | None 
             return 2
         print(READY_LINE, flush=True)
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        drain_until = time.monotonic() + getattr(node, "drain_seconds", 0.0)
+        while time.monotonic() < drain_until and rclpy.ok():
+            executor.spin_once(timeout_sec=0.01)
     finally:
         if node is not None:
             close = getattr(node, "close", None)
