@@ -9,14 +9,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from lta_msgs.msg import GaitCommand, GaitReference, RobotState
 from rclpy.node import Node
 
 from lta_bgs.gaits import NAMES, NUM_GAITS, STAND
 from lta_bgs.scheduler import BGSParams, GaitScheduler
 from lta_sim import constants, conversions
-from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
 
@@ -44,6 +44,10 @@ class GaitSchedulerNode(Node):
         control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
         defaults = BGSParams()
         max_command = self.declare_parameter("max_command", list(defaults.max_command)).value
+        # With a gait selector in the stack, tick t waits for its GaitCommand(t): in lockstep the
+        # gait sequence then does not depend on which message arrives first.
+        self.wait_for_gait = bool(self.declare_parameter("wait_for_gait_command", False).value)
+        self.ticks = conversions.TickJoin(("state", "gait"))
         if control_rate <= 0:
             raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         try:
@@ -51,7 +55,7 @@ class GaitSchedulerNode(Node):
         except ValueError as error:
             raise NodeConfigError(f"bad scheduler parameters: {error}") from error
         self.scheduler = GaitScheduler(1, 1.0 / control_rate, params)
-        self.v_cmd = np.zeros(3)
+        self.command = conversions.VelocityCommand()
         self.gait_request = STAND
         self.gate = conversions.StampGate()
         self.reported: set[str] = set()  # problems already logged, so each is logged once per onset
@@ -59,14 +63,19 @@ class GaitSchedulerNode(Node):
         self.pub = self.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
+        self.create_subscription(TwistStamped, conversions.VelocityCommand.TOPIC_STAMPED,
+                                 self.on_cmd_vel_stamped, latched_qos(conversions.VelocityCommand.QOS_DEPTH))
         self.create_subscription(GaitCommand, "/lta/gait_command", self.on_gait, RELIABLE)
 
     def on_cmd_vel(self, msg: Twist) -> None:
-        v = np.array([msg.linear.x, msg.linear.y, msg.angular.z])
-        if not np.all(np.isfinite(v)):
-            self.get_logger().warning(f"rejected /cmd_vel with NaN/inf {v.tolist()}; keeping {self.v_cmd.tolist()}")
-            return
-        self.v_cmd = v
+        if not self.command.on_twist(msg):
+            self.get_logger().warning("rejected a /cmd_vel with NaN/inf; keeping the last command",
+                                      throttle_duration_sec=1.0)
+
+    def on_cmd_vel_stamped(self, msg: TwistStamped) -> None:
+        if not self.command.on_stamped(msg):
+            self.get_logger().warning("rejected a stamped velocity command with NaN/inf",
+                                      throttle_duration_sec=1.0)
 
     def on_gait(self, msg: GaitCommand) -> None:
         if msg.gait == GaitCommand.AUTO:
@@ -76,15 +85,34 @@ class GaitSchedulerNode(Node):
                 f"rejected unknown gait id {msg.gait} (valid 0..{NUM_GAITS - 1} or AUTO); "
                 f"keeping {NAMES[self.gait_request]}")
             return
-        self.gait_request = int(msg.gait)
+        if self.wait_for_gait:
+            self.join(msg.header.stamp, "gait", msg)
+        else:
+            self.gait_request = int(msg.gait)
 
     def on_state(self, msg: RobotState) -> None:
+        if self.wait_for_gait:
+            self.join(msg.header.stamp, "state", msg)
+        else:
+            self.tick(msg)
+
+    def join(self, stamp, part: str, msg) -> None:
+        if self.gate.last is not None and conversions.seconds(stamp) <= self.gate.last:
+            if part == "state":
+                self.tick(msg)  # a re-offered tick: answered again by tick()
+            return
+        tick = self.ticks.add(stamp, part, msg)
+        if tick is not None:
+            self.gait_request = int(tick["gait"].gait)
+            self.tick(tick["state"])
+
+    def tick(self, msg: RobotState) -> None:
         if not self.gate.fresh(msg.header.stamp):
             if self.gate.answer is not None:
                 self.pub.publish(self.gate.answer)
             return
         out = self.scheduler.step(
-            v_cmd=self.v_cmd[None],
+            v_cmd=self.command.at(msg.header.stamp)[None],
             gait_request=np.array([self.gait_request]),
             v_body=np.asarray(msg.v_body, dtype=float)[None],
             omega_body=np.asarray(msg.omega_body, dtype=float)[None],

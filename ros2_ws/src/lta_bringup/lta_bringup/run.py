@@ -128,7 +128,7 @@ def record_path(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Pa
     return path
 
 
-def node_parameters(name: str, args: argparse.Namespace, record: Path | None) -> dict[str, object]:
+def node_parameters(name: str, args: argparse.Namespace, record: Path | None, names: list[str]) -> dict[str, object]:
     if name == "bridge":
         return {
             "terrain": args.terrain, "seed": args.seed, "mode": args.mode,
@@ -136,14 +136,16 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None) ->
             # With no controller in the stack, the bridge holds the nominal stand pose itself.
             "stand_without_commands": True, "viewer": args.viewer, "speed": args.speed,
         }
-    if name in ("estimator", "bgs"):
+    if name == "estimator":
         return {"control_rate": args.control_rate}
+    if name == "bgs":
+        return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names}
     if name == "selector":
         return {"selector": args.selector}
     if name == "policy":
         return {"policy": str(args.policy)} if args.policy else {}
     if name == "script":
-        return {"script": str(args.script)} if args.script else {}
+        return {"control_rate": args.control_rate, **({"script": str(args.script)} if args.script else {})}
     if name == "recorder":
         return {"path": str(record)}
     raise KeyError(name)
@@ -155,9 +157,9 @@ def ros_param(value: object) -> str:
     return str(value)
 
 
-def node_command(name: str, args: argparse.Namespace, record: Path | None) -> list[str]:
+def node_command(name: str, args: argparse.Namespace, record: Path | None, names: list[str]) -> list[str]:
     command = [sys.executable, "-m", REGISTRY[name].module, "--ros-args", "--log-level", args.log_level]
-    for key, value in node_parameters(name, args, record).items():
+    for key, value in node_parameters(name, args, record, names).items():
         command += ["-p", f"{key}:={ros_param(value)}"]
     return command
 
@@ -183,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     names = selected_nodes(args, parser)
     record = record_path(args, parser) if "recorder" in names else None
 
-    nodes = [NodeProcess(n, node_command(n, args, record), REGISTRY[n].stop_last) for n in names]
+    nodes = [NodeProcess(n, node_command(n, args, record, names), REGISTRY[n].stop_last) for n in names]
     signal.signal(signal.SIGTERM, _interrupt)
     code = Orchestrator(nodes).run(args.duration)
     if record is not None:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from lta_bgs.gaits import BOUND, TROT
-from lta_bringup.command_script import DEMO, load_script, parse_entries, step_at
+from lta_bringup.command_script import DEMO
+from lta_policies.commands import load_script, parse_entries, step_at
 from lta_msgs.msg import GaitCommand
 
 

@@ -19,11 +19,11 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from lta_bgs.gaits import NUM_GAITS, STAND
 from lta_bgs.scheduler import GaitScheduler
 from lta_estimator.estimator import EstimatedState, StateEstimator
 from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
+from lta_policies.commands import CommandConfig, RandomCommands, ScriptedCommands, Step
 from lta_policies.metrics import contact_error, velocity_error
 from lta_policies.observation import joint_targets, locomotion_observation
 from lta_sim import constants as C
@@ -32,17 +32,6 @@ from lta_sim.state import GroundTruth, SensorData
 
 VARIANTS = ("bio", "no_beta", "no_se")
 HIP_JOINTS = np.arange(0, C.NUM_JOINTS, 3)
-
-
-@dataclass(frozen=True)
-class CommandConfig:
-    """Supplementary Table 4 command sampling, plus the resampling times it leaves open (ours)."""
-
-    vx_range: tuple[float, float] = (0.0, 1.5)
-    yaw_rate_range: tuple[float, float] = (-1.0, 1.0)
-    accel_time_range: tuple[float, float] = (0.0, 0.5)    # t_acc
-    command_period_range: tuple[float, float] = (2.0, 5.0)
-    gait_period_range: tuple[float, float] = (1.0, 3.0)
 
 
 @dataclass(frozen=True)
@@ -76,6 +65,8 @@ class LocomotionEnvConfig:
     device: str = "cpu"
     # Evaluation: robot i holds gait held_gaits[i % len] for its whole episode (None: random).
     held_gaits: tuple[int, ...] | None = None
+    # Replay: every robot follows this command script (lta_policies.commands) instead of Table 4.
+    script: tuple[Step, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -128,14 +119,11 @@ class LocomotionEnv:
         self.scheduler = GaitScheduler(n, dt=self.dt)
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
 
-        self.v_cmd = np.zeros((n, 3))
-        self.v_cmd_from = np.zeros((n, 3))
-        self.v_cmd_to = np.zeros((n, 3))
-        self.ramp_start = np.zeros(n)
-        self.ramp_time = np.ones(n)
-        self.next_command_time = np.zeros(n)
-        self.gait = np.full(n, STAND)
-        self.next_gait_time = np.zeros(n)
+        if cfg.script is not None:
+            self.commands = ScriptedCommands(n, list(cfg.script))
+        else:
+            self.commands = RandomCommands(n, self.dt, self.rng, cfg.commands, cfg.held_gaits)
+        self.v_cmd, self.gait = self.commands.v_cmd, self.commands.gait
         self.time = np.zeros(n)
         self.kp = np.full(n, C.KP)
         self.kd = np.full(n, C.KD)
@@ -198,10 +186,8 @@ class LocomotionEnv:
         self.scheduler.reset(ids)
         self.time[ids] = 0.0
         self.episode_length_buf[ids] = 0
-        self.v_cmd[ids] = self.v_cmd_from[ids] = self.v_cmd_to[ids] = 0.0
-        self.next_command_time[ids] = 0.0
-        self.next_gait_time[ids] = 0.0
-        self.gait[ids] = STAND
+        self.commands.reset(ids)
+        self.v_cmd, self.gait = self.commands.update(self.time)
         self.action[ids] = self.last_action[ids] = 0.0
         self.q_dot_history[:, ids] = 0.0
         if not hasattr(self, "state"):
@@ -210,33 +196,7 @@ class LocomotionEnv:
             self.observations = self._observe()
 
     def _update_commands(self) -> None:
-        cc = self.cfg.commands
-        n, t = self.num_envs, self.time
-        new_gait = t >= self.next_gait_time
-        if self.cfg.held_gaits is not None:
-            held = np.asarray(self.cfg.held_gaits)
-            self.gait = held[np.arange(n) % len(held)]
-        elif new_gait.any():
-            ids = np.flatnonzero(new_gait)
-            self.gait[ids] = self.rng.integers(0, NUM_GAITS, len(ids))
-            self.next_gait_time[ids] = t[ids] + self.rng.uniform(*cc.gait_period_range, len(ids))
-        new_cmd = t >= self.next_command_time
-        if new_cmd.any():
-            ids = np.flatnonzero(new_cmd)
-            target = np.zeros((len(ids), 3))
-            target[:, 0] = self.rng.uniform(*cc.vx_range, len(ids))
-            target[:, 2] = self.rng.uniform(*cc.yaw_rate_range, len(ids))
-            self.v_cmd_from[ids] = self.v_cmd[ids]
-            self.v_cmd_to[ids] = target
-            self.ramp_start[ids] = t[ids]
-            self.ramp_time[ids] = self.rng.uniform(*cc.accel_time_range, len(ids))
-            self.next_command_time[ids] = t[ids] + self.rng.uniform(*cc.command_period_range, len(ids))
-        # The command moves linearly to its target over t_acc: random accelerations (Table 4).
-        progress = np.clip((t - self.ramp_start) / np.maximum(self.ramp_time, self.dt), 0.0, 1.0)[:, None]
-        self.v_cmd = self.v_cmd_from + progress * (self.v_cmd_to - self.v_cmd_from)
-        # Standing means standing still: the stand gait is trained with a zero command.
-        self.v_cmd[self.gait == STAND] = 0.0
-        assert self.v_cmd.shape == (n, 3)
+        self.v_cmd, self.gait = self.commands.update(self.time)
 
     def _estimate(self) -> EstimatedState:
         if self.cfg.variant == "no_se":

@@ -11,25 +11,16 @@ A GaitCommand on /lta/gait_override wins while set; one with gait AUTO releases 
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from lta_msgs.msg import GaitCommand, RobotState
 from rclpy.node import Node
 
-from lta_bgs.gaits import NAMES, NUM_GAITS, RUN, STAND, TROT, parse_gait
-from lta_bgs.transitions import froude_number
-from lta_sim import constants, conversions
-from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_bgs.gaits import NAMES, NUM_GAITS, STAND, parse_gait
+from lta_policies.commands import RUN_FROUDE, STILL, froude_gait
+from lta_sim import conversions
+from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
-STILL = 0.05          # |v_cmd| [m/s] and |omega_cmd| [rad/s] below this count as "stand still"
-RUN_FROUDE = 0.35     # trot -> run above this Froude number (v ~ 1.17 m/s for h = 0.4 m)
-
-
-def froude_gait(v_cmd: np.ndarray, run_froude: float = RUN_FROUDE) -> int:
-    if np.all(np.abs(v_cmd) < STILL):
-        return STAND
-    fr = float(froude_number(v_cmd[:2], constants.LEG_LENGTH))
-    return RUN if fr > run_froude else TROT
 
 
 class GaitSelectorNode(Node):
@@ -49,20 +40,27 @@ class GaitSelectorNode(Node):
         elif selector != "froude":
             raise NodeConfigError(f"unknown selector '{selector}'; valid: froude, fixed:<gait>, learned")
         self.selector = selector
-        self.v_cmd = np.zeros(3)
+        self.command = conversions.VelocityCommand()
         self.override: int | None = None
         self.gate = conversions.StampGate()
         self.last: int | None = None
         self.pub = self.create_publisher(GaitCommand, "/lta/gait_command", RELIABLE)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
+        self.create_subscription(TwistStamped, conversions.VelocityCommand.TOPIC_STAMPED,
+                                 self.on_cmd_vel_stamped, latched_qos(conversions.VelocityCommand.QOS_DEPTH))
         self.create_subscription(GaitCommand, "/lta/gait_override", self.on_override, RELIABLE)
         self.get_logger().info(f"gait selector '{selector}'")
 
     def on_cmd_vel(self, msg: Twist) -> None:
-        v = np.array([msg.linear.x, msg.linear.y, msg.angular.z])
-        if np.all(np.isfinite(v)):
-            self.v_cmd = v
+        if not self.command.on_twist(msg):
+            self.get_logger().warning("rejected a /cmd_vel with NaN/inf; keeping the last command",
+                                      throttle_duration_sec=1.0)
+
+    def on_cmd_vel_stamped(self, msg: TwistStamped) -> None:
+        if not self.command.on_stamped(msg):
+            self.get_logger().warning("rejected a stamped velocity command with NaN/inf",
+                                      throttle_duration_sec=1.0)
 
     def on_override(self, msg: GaitCommand) -> None:
         if msg.gait == GaitCommand.AUTO:
@@ -75,20 +73,20 @@ class GaitSelectorNode(Node):
         else:
             self.get_logger().warning(f"rejected override with unknown gait id {msg.gait}")
 
-    def choose(self) -> tuple[int, int]:
+    def choose(self, v_cmd: np.ndarray) -> tuple[int, int]:
         if self.override is not None:
             return self.override, GaitCommand.SOURCE_OVERRIDE
         if self.fixed is not None:
-            still = np.all(np.abs(self.v_cmd) < STILL)
+            still = np.all(np.abs(v_cmd) < STILL)
             return (STAND if still else self.fixed), GaitCommand.SOURCE_RULE
-        return froude_gait(self.v_cmd, self.run_froude), GaitCommand.SOURCE_RULE
+        return froude_gait(v_cmd, self.run_froude), GaitCommand.SOURCE_RULE
 
     def on_state(self, msg: RobotState) -> None:
         if not self.gate.fresh(msg.header.stamp):
             if self.gate.answer is not None:
                 self.pub.publish(self.gate.answer)
             return
-        gait, source = self.choose()
+        gait, source = self.choose(self.command.at(msg.header.stamp))
         if gait != self.last:
             self.get_logger().info(f"gait: {NAMES[gait]}")
             self.last = gait

@@ -12,26 +12,26 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from lta_msgs.msg import GaitReference, JointCommand, RobotState
 from rclpy.node import Node
 
 from lta_bgs.scheduler import beta_l
 from lta_estimator.node import estimated_state
+from lta_policies import SHIPPED_LOCOMOTION_POLICY
 from lta_policies.observation import joint_targets, locomotion_observation, observation_dim
 from lta_policies.ppo_config import load_actor
 from lta_sim import constants, conversions
-from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
-SHIPPED_POLICY = Path(__file__).parent / "data" / "pi_L_bio.pt"
 VARIANTS = ("bio", "no_beta", "no_se")
 
 
 class LocomotionPolicyNode(Node):
     def __init__(self) -> None:
         super().__init__("lta_locomotion_policy")
-        path = Path(self.declare_parameter("policy", str(SHIPPED_POLICY)).value)
+        path = Path(self.declare_parameter("policy", str(SHIPPED_LOCOMOTION_POLICY)).value)
         self.variant = self.declare_parameter("variant", "bio").value
         if self.variant not in VARIANTS:
             raise NodeConfigError(f"unknown variant '{self.variant}'; valid: {', '.join(VARIANTS)}")
@@ -43,19 +43,26 @@ class LocomotionPolicyNode(Node):
         if self.actor.obs_dim != observation_dim(self.variant):
             raise NodeConfigError(f"{path} takes {self.actor.obs_dim} inputs; variant '{self.variant}' "
                                   f"gives {observation_dim(self.variant)}")
-        self.pending: dict[float, list] = {}   # stamp -> [RobotState, GaitReference]
+        self.ticks = conversions.TickJoin(("state", "reference"))
         self.gate = conversions.StampGate()
-        self.v_cmd = np.zeros((1, 3))
+        self.command = conversions.VelocityCommand()
         self.pub = self.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(GaitReference, "/lta/gait_reference", self.on_reference, RELIABLE)
         self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
+        self.create_subscription(TwistStamped, conversions.VelocityCommand.TOPIC_STAMPED,
+                                 self.on_cmd_vel_stamped, latched_qos(conversions.VelocityCommand.QOS_DEPTH))
         self.get_logger().info(f"π_L ({self.variant}) from {path}")
 
     def on_cmd_vel(self, msg: Twist) -> None:
-        v = np.array([[msg.linear.x, msg.linear.y, msg.angular.z]])
-        if np.all(np.isfinite(v)):
-            self.v_cmd = v
+        if not self.command.on_twist(msg):
+            self.get_logger().warning("rejected a /cmd_vel with NaN/inf; keeping the last command",
+                                      throttle_duration_sec=1.0)
+
+    def on_cmd_vel_stamped(self, msg: TwistStamped) -> None:
+        if not self.command.on_stamped(msg):
+            self.get_logger().warning("rejected a stamped velocity command with NaN/inf",
+                                      throttle_duration_sec=1.0)
 
     def on_state(self, msg: RobotState) -> None:
         self.join(msg.header.stamp, state=msg)
@@ -64,29 +71,23 @@ class LocomotionPolicyNode(Node):
         self.join(msg.header.stamp, reference=msg)
 
     def join(self, stamp, state: RobotState | None = None, reference: GaitReference | None = None) -> None:
-        """Act once both messages of a tick are here (they come by two paths, in either order)."""
-        t = conversions.seconds(stamp)
-        if self.gate.last is not None and t <= self.gate.last:
+        """Act once both messages of a tick are here; answer a re-offered tick again."""
+        if self.gate.last is not None and conversions.seconds(stamp) <= self.gate.last:
             if self.gate.answer is not None and reference is not None:
-                self.pub.publish(self.gate.answer)  # a re-offered tick: answer it again
+                self.pub.publish(self.gate.answer)
             return
-        pair = self.pending.setdefault(t, [None, None])
-        if state is not None:
-            pair[0] = state
-        if reference is not None:
-            pair[1] = reference
-        if pair[0] is None or pair[1] is None:
+        tick = self.ticks.add(stamp, "state" if state is not None else "reference", state or reference)
+        if tick is None:
             return
-        for old in [k for k in self.pending if k <= t]:
-            del self.pending[old]
         self.gate.fresh(stamp)
-        self.gate.answer = self.act(*pair, t)
+        self.gate.answer = self.act(tick["state"], tick["reference"], conversions.seconds(stamp))
         self.pub.publish(self.gate.answer)
 
     def act(self, state: RobotState, ref: GaitReference, t: float) -> JointCommand:
         beta = beta_l(np.asarray(ref.contact_ref)[None], np.asarray(ref.foot_x_ref)[None],
                       np.asarray(ref.foot_y_ref)[None], np.asarray(ref.foot_z_ref)[None])
-        obs = locomotion_observation(beta, estimated_state(state).vector(), self.v_cmd, self.variant)
+        v_cmd = self.command.at(state.header.stamp)[None]
+        obs = locomotion_observation(beta, estimated_state(state).vector(), v_cmd, self.variant)
         with torch.inference_mode():
             action = self.actor(torch.as_tensor(obs, dtype=torch.float32)).numpy().astype(float)
         return conversions.joint_command_msg(joint_targets(action)[0], constants.KP, constants.KD, t)

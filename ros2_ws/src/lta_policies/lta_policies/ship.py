@@ -18,11 +18,11 @@ from pathlib import Path
 
 import torch
 
+from lta_policies import DATA_DIR
 from lta_policies.evaluate import evaluate, format_result
 from lta_policies.ppo_config import export_actor
 from lta_policies.train import latest_checkpoint
 
-DATA = Path(__file__).parent / "data"
 
 
 def run_commit(run_dir: Path) -> str:
@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run_dir", type=Path, help="a training run directory (runs/locomotion_bio_...)")
     parser.add_argument("--checkpoint", type=Path, help="checkpoint to ship (default: the newest in RUN_DIR)")
     parser.add_argument("--name", default="pi_L_bio", help="file name in lta_policies/data (default: pi_L_bio)")
-    parser.add_argument("--out-dir", type=Path, default=DATA, help="where to write (default: lta_policies/data)")
+    parser.add_argument("--out-dir", type=Path, default=DATA_DIR, help="where to write (default: lta_policies/data)")
     parser.add_argument("--command", help="the training command, when the run has no provenance.json")
     parser.add_argument("--robots-per-gait", type=int, default=8, help="evaluation robots per gait (default: 8)")
     parser.add_argument("--seconds", type=float, default=10.0, help="evaluation length (default: 10 s)")

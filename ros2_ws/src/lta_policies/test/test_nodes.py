@@ -10,7 +10,8 @@ from geometry_msgs.msg import Twist  # noqa: E402
 from lta_msgs.msg import GaitCommand, GaitReference, JointCommand, RobotState  # noqa: E402
 
 from lta_bgs.gaits import BOUND, RUN, STAND, TROT  # noqa: E402
-from lta_policies.gait_selector_node import GaitSelectorNode, froude_gait  # noqa: E402
+from lta_policies.commands import froude_gait  # noqa: E402
+from lta_policies.gait_selector_node import GaitSelectorNode  # noqa: E402
 from lta_policies.locomotion_node import RELIABLE, LocomotionPolicyNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
 from lta_sim.node_runtime import NodeConfigError  # noqa: E402

@@ -137,3 +137,70 @@ class StampGate:
             return False
         self.last = t
         return True
+
+
+class TickJoin:
+    """Collects the messages of one tick that reach a node by different paths, in any order.
+
+    ``add`` returns {part: message} once every named part of that tick's stamp is in, and forgets
+    older ticks; until then it returns None.
+    """
+
+    def __init__(self, parts: tuple[str, ...], keep: int = 20) -> None:
+        self.parts, self.keep = parts, keep
+        self.pending: dict[int, dict[str, object]] = {}
+
+    def add(self, stamp_msg: Time, part: str, msg) -> dict[str, object] | None:
+        key = stamp_msg.sec * 10**9 + stamp_msg.nanosec
+        tick = self.pending.setdefault(key, {})
+        tick[part] = msg
+        if len(tick) < len(self.parts):
+            if len(self.pending) > self.keep:
+                self.pending.pop(min(self.pending))
+            return None
+        for old in [k for k in self.pending if k <= key]:
+            del self.pending[old]
+        return tick
+
+
+class VelocityCommand:
+    """The velocity command [v_x, v_y, ω_z] a node uses at a tick.
+
+    Tools publish plain Twist on /cmd_vel; the command-script player also publishes, ahead
+    (up to a second), a TwistStamped on /lta/cmd_vel_stamped whose stamp is the tick it is for. A tick that
+    has a stamped command uses it, so in lockstep every node sees the same command at the same
+    tick whatever the message order; otherwise the latest Twist holds.
+    """
+
+    TOPIC_STAMPED = "/lta/cmd_vel_stamped"
+    # Latched deeper than the script's lookahead: a node that starts late still gets every tick.
+    QOS_DEPTH = 200
+
+    def __init__(self, keep: int = 50) -> None:
+        self.latest = np.zeros(3)
+        self.stamped: dict[int, np.ndarray] = {}
+        self.keep = keep
+
+    @staticmethod
+    def _key(stamp_msg: Time) -> int:
+        return stamp_msg.sec * 10**9 + stamp_msg.nanosec
+
+    def on_twist(self, msg) -> bool:
+        """Take a Twist; False (and nothing changes) when it holds NaN or inf."""
+        v = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=float)
+        if not np.all(np.isfinite(v)):
+            return False
+        self.latest = v
+        return True
+
+    def on_stamped(self, msg) -> bool:
+        v = np.array([msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z], dtype=float)
+        if not np.all(np.isfinite(v)):
+            return False
+        self.stamped[self._key(msg.header.stamp)] = v
+        if len(self.stamped) > self.keep:
+            self.stamped.pop(min(self.stamped))
+        return True
+
+    def at(self, stamp_msg: Time) -> np.ndarray:
+        return self.stamped.get(self._key(stamp_msg), self.latest)

@@ -35,6 +35,14 @@ def reliable_qos(depth: int = 10):
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
 
 
+def latched_qos(depth: int):
+    """Reliable and transient-local: a subscriber that joins late still gets the last ``depth``."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 class NodeConfigError(ValueError):
     """A node's parameters are invalid: the process prints one line and exits with code 2."""
 

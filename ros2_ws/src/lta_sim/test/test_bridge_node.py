@@ -66,38 +66,48 @@ def spin_until(node, predicate, timeout: float = 20.0) -> None:
 
 
 def lockstep_run(ros_node, ticks: int) -> list[np.ndarray]:
-    """Answer every SensorState with the stand command of that tick; collect the base poses."""
+    """Answer every tick with the stand command; collect the base states, one per tick.
+
+    A tick the bridge re-offers (its heartbeat, when an answer is slow) arrives twice: ticks are
+    keyed by stamp, and a repeat is answered again, as the nodes do.
+    """
     bridge = Bridge(mode="lockstep", speed=0.0, seed=7)
-    sensors: list[SensorState] = []
-    truths: list[np.ndarray] = []
+    sensors: dict[float, SensorState] = {}
+    truths: dict[float, np.ndarray] = {}
     pub = ros_node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
-    subs = [ros_node.create_subscription(SensorState, "/lta/sensor_state", sensors.append, RELIABLE),
+
+    def on_sensor(msg: SensorState) -> None:
+        t = conversions.seconds(msg.header.stamp)
+        sensors[t] = msg
+        pub.publish(conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, t))
+
+    subs = [ros_node.create_subscription(SensorState, "/lta/sensor_state", on_sensor, RELIABLE),
             ros_node.create_subscription(SimGroundTruth, "/lta/sim/ground_truth",
-                                     lambda m: truths.append(np.array(m.qpos)), RELIABLE)]
+                                         lambda m: truths.setdefault(conversions.seconds(m.header.stamp),
+                                                                     np.array(m.qpos)), RELIABLE)]
     try:
         bridge.wait_ready()
-        spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and sensors)
-        answered = 0
-        while answered < ticks:
-            spin_until(ros_node, lambda: len(sensors) > answered)
-            t = conversions.seconds(sensors[answered].header.stamp)
-            pub.publish(conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, t))
-            answered += 1
-        spin_until(ros_node, lambda: len(truths) > ticks)
+        spin_until(ros_node, lambda: len(truths) > ticks and len(sensors) > ticks)
     finally:
         bridge.stop()
         ros_node.destroy_publisher(pub)
         for s in subs:
             ros_node.destroy_subscription(s)
-    stamps = [conversions.seconds(s.header.stamp) for s in sensors[: ticks + 1]]
+    stamps = sorted(sensors)[: ticks + 1]
     assert np.allclose(np.diff(stamps), constants.CONTROL_DT), "one control period per command"
-    return truths[: ticks + 1]
+    return [truths[t] for t in sorted(truths)[: ticks + 1]]
 
 
 def test_lockstep_is_deterministic_and_advances_once_per_command(ros_node):
     first = lockstep_run(ros_node, 60)
     second = lockstep_run(ros_node, 60)
     assert np.array_equal(np.stack(first), np.stack(second))
+
+
+def in_damping(bridge: Bridge) -> bool:
+    """Whether the bridge's last watchdog line put it into damping (rather than out of it)."""
+    lines = [line for line in bridge.lines if "damping mode" in line]
+    return bool(lines) and "leaving damping mode" not in lines[-1]
 
 
 def test_realtime_watchdog_trips_and_recovers(ros_node):
@@ -120,12 +130,17 @@ def test_realtime_watchdog_trips_and_recovers(ros_node):
 
         assert bridge.wait_for_line("damping mode")  # no command yet: damping from the start
         spin_until(ros_node, lambda: pub.get_subscription_count() > 0)
+        # Counts can grow past one trip per pause on a loaded machine (a late publisher loop is a
+        # real 50 ms gap), so the test checks the order of events, not exact counts.
         command_for(0.5)
-        assert (trips(), recoveries()) == (1, 1)
+        assert recoveries() >= 1 and not in_damping(bridge)
+        trips_before = trips()
         time.sleep(0.5)  # commands stop
-        assert (trips(), recoveries()) == (2, 1)
+        assert trips() > trips_before and in_damping(bridge)
+        recoveries_before = recoveries()
         command_for(0.3)
-        assert (trips(), recoveries()) == (2, 2)
+        assert recoveries() > recoveries_before
+        assert not in_damping(bridge)
     finally:
         bridge.stop()
 

@@ -1,0 +1,188 @@
+"""Where a robot's velocity command and gait come from, batched and ROS-free.
+
+- ``RandomCommands``: Supplementary Table 4's sampling, for training and evaluation.
+- ``ScriptedCommands``: a command script (the format the ROS stack's script player plays) with a
+  gait rule, so the training env can replay exactly what the ROS stack is given.
+- ``froude_gait``: the rule-based gait selector (the authors' earlier scheduler).
+Each source's ``update(t)`` returns (v_cmd (N, 3) [v_x, v_y, ω_z], gait (N,)) for the times t (N,).
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from lta_bgs.gaits import NUM_GAITS, RUN, STAND, TROT, parse_gait
+from lta_bgs.transitions import froude_number
+from lta_sim import constants as C
+
+AUTO = 255            # GaitCommand.AUTO: no override, the selector decides
+STILL = 0.05          # |v_cmd| [m/s] and |ω_cmd| [rad/s] below this count as "stand still"
+RUN_FROUDE = 0.35     # trot -> run above this Froude number (v ~ 1.17 m/s for h = 0.4 m)
+
+
+def froude_gait(v_cmd: np.ndarray, run_froude: float = RUN_FROUDE) -> int:
+    """Stand at (near) zero command, trot at low Froude number, run above ``run_froude``."""
+    if np.all(np.abs(v_cmd) < STILL):
+        return STAND
+    return RUN if float(froude_number(v_cmd[:2], C.LEG_LENGTH)) > run_froude else TROT
+
+
+@dataclass(frozen=True)
+class CommandConfig:
+    """Supplementary Table 4 command sampling, plus the resampling times it leaves open (ours)."""
+
+    vx_range: tuple[float, float] = (0.0, 1.5)
+    yaw_rate_range: tuple[float, float] = (-1.0, 1.0)
+    accel_time_range: tuple[float, float] = (0.0, 0.5)    # t_acc
+    command_period_range: tuple[float, float] = (2.0, 5.0)
+    gait_period_range: tuple[float, float] = (1.0, 3.0)
+
+
+class RandomCommands:
+    """Table 4: v_x ~ U(0, 1.5), ω_z ~ U(-1, 1) reached over t_acc ~ U(0, 0.5) s, gaits uniform.
+
+    ``held_gaits``: robot i holds gait held_gaits[i % len] instead (evaluation).
+    """
+
+    def __init__(self, num_envs: int, dt: float, rng: np.random.Generator,
+                 cfg: CommandConfig = CommandConfig(), held_gaits: tuple[int, ...] | None = None) -> None:
+        self.cfg, self.dt, self.rng = cfg, dt, rng
+        n = num_envs
+        self.v_cmd = np.zeros((n, 3))
+        self.v_from = np.zeros((n, 3))
+        self.v_to = np.zeros((n, 3))
+        self.ramp_start = np.zeros(n)
+        self.ramp_time = np.ones(n)
+        self.next_command_time = np.zeros(n)
+        self.next_gait_time = np.zeros(n)
+        self.gait = np.full(n, STAND)
+        if held_gaits is not None:
+            self.held = np.asarray(held_gaits)[np.arange(n) % len(held_gaits)]
+        else:
+            self.held = None
+
+    def reset(self, ids: np.ndarray) -> None:
+        self.v_cmd[ids] = self.v_from[ids] = self.v_to[ids] = 0.0
+        self.next_command_time[ids] = self.next_gait_time[ids] = 0.0
+        self.gait[ids] = STAND if self.held is None else self.held[ids]
+
+    def update(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cc, rng = self.cfg, self.rng
+        new_gait = (t >= self.next_gait_time) & (self.held is None)
+        if new_gait.any():
+            ids = np.flatnonzero(new_gait)
+            self.gait[ids] = rng.integers(0, NUM_GAITS, len(ids))
+            self.next_gait_time[ids] = t[ids] + rng.uniform(*cc.gait_period_range, len(ids))
+        new_cmd = t >= self.next_command_time
+        if new_cmd.any():
+            ids = np.flatnonzero(new_cmd)
+            target = np.zeros((len(ids), 3))
+            target[:, 0] = rng.uniform(*cc.vx_range, len(ids))
+            target[:, 2] = rng.uniform(*cc.yaw_rate_range, len(ids))
+            self.v_from[ids] = self.v_cmd[ids]
+            self.v_to[ids] = target
+            self.ramp_start[ids] = t[ids]
+            self.ramp_time[ids] = rng.uniform(*cc.accel_time_range, len(ids))
+            self.next_command_time[ids] = t[ids] + rng.uniform(*cc.command_period_range, len(ids))
+        # The command moves linearly to its target over t_acc: random accelerations (Table 4).
+        progress = np.clip((t - self.ramp_start) / np.maximum(self.ramp_time, self.dt), 0.0, 1.0)[:, None]
+        self.v_cmd = self.v_from + progress * (self.v_to - self.v_from)
+        # Standing means standing still: the stand gait is trained with a zero command.
+        self.v_cmd[self.gait == STAND] = 0.0
+        return self.v_cmd, self.gait
+
+
+@dataclass(frozen=True)
+class Step:
+    """One entry of a command script: holds from time t [s] on."""
+
+    t: float
+    vx: float
+    vy: float
+    wz: float
+    gait: int  # a gait id, or AUTO
+
+
+SCRIPT_FIELDS = ("vx", "vy", "wz", "gait")
+
+
+def parse_entries(rows: list[dict], source: str) -> list[Step]:
+    """Script rows -> steps with every field filled in; ValueError naming the entry on bad input.
+
+    Fields left out keep their previous value; ``gait`` is a gait name or ``auto``.
+    """
+    state = {"vx": 0.0, "vy": 0.0, "wz": 0.0, "gait": AUTO}
+    steps, last_t = [], -1.0
+    for i, row in enumerate(rows, 1):
+        if not isinstance(row, dict) or "t" not in row:
+            raise ValueError(f"{source}: entry {i} needs a time t")
+        unknown = set(row) - {"t", *SCRIPT_FIELDS}
+        if unknown:
+            raise ValueError(f"{source}: entry {i} has unknown field(s) {', '.join(sorted(unknown))}")
+        try:
+            t = float(row["t"])
+            for key in ("vx", "vy", "wz"):
+                if row.get(key) not in (None, ""):
+                    state[key] = float(row[key])
+            gait = row.get("gait")
+            if gait not in (None, ""):
+                state["gait"] = AUTO if str(gait).lower() == "auto" else parse_gait(str(gait))
+        except ValueError as error:
+            raise ValueError(f"{source}: entry {i}: {error}") from error
+        if t < last_t:
+            raise ValueError(f"{source}: entry {i} at t = {t} comes before the previous one")
+        last_t = t
+        steps.append(Step(t=t, **state))
+    if not steps:
+        raise ValueError(f"{source}: no entries")
+    return steps
+
+
+def load_script(path: Path) -> list[Step]:
+    """A command script from a YAML list or a CSV with a header row."""
+    if not path.is_file():
+        raise ValueError(f"no such command script: {path}")
+    text = path.read_text()
+    if path.suffix.lower() == ".csv":
+        rows = list(csv.DictReader(text.splitlines()))
+    else:
+        rows = yaml.safe_load(text)
+        if not isinstance(rows, list):
+            raise ValueError(f"{path}: a command script is a list of entries")
+    return parse_entries(rows, str(path))
+
+
+def step_at(steps: list[Step], t: float) -> Step:
+    """The entry in force at time t (to the microsecond: a clock summed tick by tick and one read
+    from the simulator differ in the last bits, and a breakpoint must fall on the same tick)."""
+    t = round(t, 6)
+    current = steps[0]
+    for step in steps:
+        if step.t > t:
+            break
+        current = step
+    return current
+
+
+class ScriptedCommands:
+    """Every robot follows one script; gaits from its overrides, else from ``froude_gait``."""
+
+    def __init__(self, num_envs: int, steps: list[Step], run_froude: float = RUN_FROUDE) -> None:
+        self.steps, self.run_froude = steps, run_froude
+        self.v_cmd = np.zeros((num_envs, 3))
+        self.gait = np.full(num_envs, STAND)
+
+    def reset(self, ids: np.ndarray) -> None:
+        """Scripts run on the robot's clock: nothing to reset."""
+
+    def update(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        for i, ti in enumerate(t):  # a script drives one or a few robots: no batch to vectorise
+            step = step_at(self.steps, float(ti))
+            self.v_cmd[i] = (step.vx, step.vy, step.wz)
+            self.gait[i] = froude_gait(self.v_cmd[i], self.run_froude) if step.gait == AUTO else step.gait
+        return self.v_cmd, self.gait
