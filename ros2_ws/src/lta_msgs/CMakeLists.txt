@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/JointCommand.msg"
   "msg/LocomotionMetrics.msg"
   "msg/SimGroundTruth.msg"
+  "msg/ScriptCommand.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -9,14 +9,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import Twist
 from lta_msgs.msg import GaitCommand, GaitReference, RobotState
 from rclpy.node import Node
 
 from lta_bgs.gaits import NAMES, NUM_GAITS, STAND
 from lta_bgs.scheduler import BGSParams, GaitScheduler
 from lta_sim import constants, conversions
-from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
+from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
 
@@ -35,6 +35,7 @@ def reference_msg(out, stamp) -> GaitReference:
     msg.in_transition = bool(out.in_transition[0])
     msg.transition_progress = float(out.transition_progress[0])
     msg.omega_stab = float(out.omega_stab[0])
+    msg.velocity_command = out.v_cmd[0].astype(float)
     return msg
 
 
@@ -63,18 +64,11 @@ class GaitSchedulerNode(Node):
         self.pub = self.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
-        self.create_subscription(TwistStamped, conversions.VelocityCommand.TOPIC_STAMPED,
-                                 self.on_cmd_vel_stamped, latched_qos(conversions.VelocityCommand.QOS_DEPTH))
         self.create_subscription(GaitCommand, "/lta/gait_command", self.on_gait, RELIABLE)
 
     def on_cmd_vel(self, msg: Twist) -> None:
         if not self.command.on_twist(msg):
             self.get_logger().warning("rejected a /cmd_vel with NaN/inf; keeping the last command",
-                                      throttle_duration_sec=1.0)
-
-    def on_cmd_vel_stamped(self, msg: TwistStamped) -> None:
-        if not self.command.on_stamped(msg):
-            self.get_logger().warning("rejected a stamped velocity command with NaN/inf",
                                       throttle_duration_sec=1.0)
 
     def on_gait(self, msg: GaitCommand) -> None:
@@ -99,20 +93,21 @@ class GaitSchedulerNode(Node):
     def join(self, stamp, part: str, msg) -> None:
         if self.gate.last is not None and conversions.seconds(stamp) <= self.gate.last:
             if part == "state":
-                self.tick(msg)  # a re-offered tick: answered again by tick()
+                self.tick(msg)  # a re-offered tick: tick() answers it again
             return
         tick = self.ticks.add(stamp, part, msg)
         if tick is not None:
             self.gait_request = int(tick["gait"].gait)
-            self.tick(tick["state"])
+            self.tick(tick["state"], np.asarray(tick["gait"].velocity_command, dtype=float))
 
-    def tick(self, msg: RobotState) -> None:
+    def tick(self, msg: RobotState, v_cmd: np.ndarray | None = None) -> None:
+        """One scheduler tick; ``v_cmd`` is the selector's (joined mode), else the latest /cmd_vel."""
         if not self.gate.fresh(msg.header.stamp):
             if self.gate.answer is not None:
                 self.pub.publish(self.gate.answer)
             return
         out = self.scheduler.step(
-            v_cmd=self.command.at(msg.header.stamp)[None],
+            v_cmd=(self.command.latest if v_cmd is None else v_cmd)[None],
             gait_request=np.array([self.gait_request]),
             v_body=np.asarray(msg.v_body, dtype=float)[None],
             omega_body=np.asarray(msg.omega_body, dtype=float)[None],

@@ -89,6 +89,7 @@ class GaitOutput:
     in_transition: np.ndarray          # (N,) bool, kappa
     transition_progress: np.ndarray    # (N,) w in [0, 1]; 0 when settled
     omega_stab: np.ndarray             # (N,) Omega_stab of the blended gait [-]
+    v_cmd: np.ndarray                  # (N, 3) the command the references were built for (validated)
     diagnostics: InputDiagnostics
 
     @property
@@ -206,7 +207,7 @@ class GaitScheduler:
             phase=phase, contact_ref=contact, p_x=self._foot_xy[..., 0], p_y=self._foot_xy[..., 1],
             p_z=p_z, gait=self._gait, target_gait=self._target,
             in_transition=self._in_transition, transition_progress=progress,
-            omega_stab=transitions.omega_stab(period, p.leg_length),
+            omega_stab=transitions.omega_stab(period, p.leg_length), v_cmd=cmd.copy(),
             diagnostics=InputDiagnostics(gait_rejected, cmd_rejected, cmd_clamped, state_rejected),
         )
 

@@ -3,16 +3,17 @@
 A script is a YAML list (or a CSV with a header row) of entries ``{t, vx, vy, wz, gait}``; each
 holds from its time ``t`` [s] on and fields left out keep their previous value. ``gait`` is a
 gait name or ``auto``. The format lives in ``lta_policies.commands``, which the training env
-replays too. The node publishes /cmd_vel every /clock tick and a GaitCommand on
-/lta/gait_override whenever the scripted gait changes, so a run is reproducible.
+replays too. Every tick's command and gait go out ahead of time as lta_msgs/ScriptCommand
+(latched, stamped with their tick) to the gait selector, and the lockstep bridge waits for them,
+so a run is reproducible; /cmd_vel carries the current command for tools and recordings.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from geometry_msgs.msg import Twist, TwistStamped
-from lta_msgs.msg import GaitCommand
+from geometry_msgs.msg import Twist
+from lta_msgs.msg import GaitCommand, ScriptCommand
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -47,9 +48,8 @@ class CommandScriptNode(Node):
         self.gait: int | None = None
         self.yielded = False
         self.pub_cmd = self.create_publisher(Twist, "/cmd_vel", RELIABLE)
-        self.pub_stamped = self.create_publisher(TwistStamped, conversions.VelocityCommand.TOPIC_STAMPED,
-                                            latched_qos(conversions.VelocityCommand.QOS_DEPTH))
-        self.pub_gait = self.create_publisher(GaitCommand, "/lta/gait_override", RELIABLE)
+        self.pub_script = self.create_publisher(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT,
+                                                latched_qos(conversions.VelocityCommand.QOS_DEPTH))
         self.announced: float | None = None  # the last tick a stamped command went out for
         self.create_subscription(Clock, "/clock", self.on_clock, RELIABLE)
         self.get_logger().info(f"playing {path} ({self.steps[-1].t:g} s)")
@@ -71,15 +71,13 @@ class CommandScriptNode(Node):
         last = int(round((t + LOOKAHEAD_S) / self.control_dt))
         for k in range(first, last + 1):
             tick = k * self.control_dt
-            stamped = TwistStamped(twist=twist(step_at(self.steps, tick)))
-            stamped.header.stamp = conversions.stamp(tick)
-            self.pub_stamped.publish(stamped)
+            step_k = step_at(self.steps, tick)
+            command = ScriptCommand(velocity_command=[step_k.vx, step_k.vy, step_k.wz], gait=step_k.gait)
+            command.header.stamp = conversions.stamp(tick)
+            self.pub_script.publish(command)
             self.announced = tick
         if step.gait != self.gait:
             self.gait = step.gait
-            override = GaitCommand(gait=step.gait, source=GaitCommand.SOURCE_OVERRIDE)
-            override.header.stamp = msg.clock
-            self.pub_gait.publish(override)
             self.get_logger().info(f"t = {step.t:g} s: v = ({step.vx:g}, {step.vy:g}, {step.wz:g}), "
                                    f"gait {'auto' if step.gait == GaitCommand.AUTO else NAMES[step.gait]}")
 

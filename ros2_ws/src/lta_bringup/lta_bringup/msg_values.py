@@ -10,7 +10,7 @@ import numpy as np
 
 LTA_MESSAGES = (
     "SensorState", "RobotState", "GaitReference", "GaitCommand",
-    "JointCommand", "LocomotionMetrics", "SimGroundTruth",
+    "JointCommand", "LocomotionMetrics", "SimGroundTruth", "ScriptCommand",
 )
 
 _INTS = {"int8": (-128, 127), "uint8": (0, 255), "int16": (-2**15, 2**15 - 1), "uint16": (0, 2**16 - 1),

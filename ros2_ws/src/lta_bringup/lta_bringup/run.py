@@ -135,13 +135,14 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
             "control_rate": args.control_rate, "physics_rate": args.physics_rate,
             # With no controller in the stack, the bridge holds the nominal stand pose itself.
             "stand_without_commands": True, "viewer": args.viewer, "speed": args.speed,
+            "wait_for_command_script": "script" in names,
         }
     if name == "estimator":
         return {"control_rate": args.control_rate}
     if name == "bgs":
         return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names}
     if name == "selector":
-        return {"selector": args.selector}
+        return {"selector": args.selector, "wait_for_command_script": "script" in names}
     if name == "policy":
         return {"policy": str(args.policy)} if args.policy else {}
     if name == "script":

@@ -14,6 +14,7 @@ uint8 SOURCE_POLICY=0   # learned gait-selection policy pi_G
 uint8 SOURCE_OVERRIDE=1 # a user or script forcing a gait
 uint8 SOURCE_RULE=2     # a rule-based selector (e.g. Froude thresholds, fixed gait)
 
-std_msgs/Header header
+std_msgs/Header header          # stamp = the control tick it was chosen for
 uint8 gait
 uint8 source
+float64[3] velocity_command     # [v_x, v_y, omega_z] the gait was chosen for [m/s, m/s, rad/s]

@@ -13,3 +13,4 @@ uint8 target_gait               # gait being transitioned to (== gait when not i
 bool in_transition              # kappa: a gait transition is running
 float64 transition_progress     # progress of the running transition in [0, 1] [-]
 float64 omega_stab              # Omega_stab = g / (h f^2) of the current (blended) gait [-]
+float64[3] velocity_command     # [v_x, v_y, omega_z] this reference was built for (after the limits)

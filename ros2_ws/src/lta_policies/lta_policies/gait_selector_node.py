@@ -5,14 +5,16 @@ Selectors (parameter ``selector``):
   number Fr = |v_cmd|^2 / (g h): stand at (near) zero command, trot below ``run_froude``, run above.
 - ``fixed:<gait>``: always that gait (e.g. ``fixed:bound``); stand at zero command.
 - ``learned``: π_G. No π_G has been trained yet, so this selector refuses to start.
-A GaitCommand on /lta/gait_override wins while set; one with gait AUTO releases it.
+A GaitCommand on /lta/gait_override wins while set; one with gait AUTO releases it. A command
+script's gait (lta_msgs/ScriptCommand) comes next. The selector is where the velocity command
+enters each tick: GaitCommand carries it on to the scheduler, and GaitReference to π_L.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import Twist, TwistStamped
-from lta_msgs.msg import GaitCommand, RobotState
+from geometry_msgs.msg import Twist
+from lta_msgs.msg import GaitCommand, RobotState, ScriptCommand
 from rclpy.node import Node
 
 from lta_bgs.gaits import NAMES, NUM_GAITS, STAND, parse_gait
@@ -28,6 +30,10 @@ class GaitSelectorNode(Node):
         super().__init__("lta_gait_selector")
         selector = self.declare_parameter("selector", "froude").value
         self.run_froude = float(self.declare_parameter("run_froude", RUN_FROUDE).value)
+        # With a command script in the stack, tick t waits for the script's command for t (sent
+        # ahead), unless another node publishes /cmd_vel: then its latest Twist drives the robot.
+        self.wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
+        self.held: RobotState | None = None
         self.fixed: int | None = None
         if selector.startswith("fixed:"):
             try:
@@ -47,8 +53,8 @@ class GaitSelectorNode(Node):
         self.pub = self.create_publisher(GaitCommand, "/lta/gait_command", RELIABLE)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
-        self.create_subscription(TwistStamped, conversions.VelocityCommand.TOPIC_STAMPED,
-                                 self.on_cmd_vel_stamped, latched_qos(conversions.VelocityCommand.QOS_DEPTH))
+        self.create_subscription(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT,
+                                 self.on_script, latched_qos(conversions.VelocityCommand.QOS_DEPTH))
         self.create_subscription(GaitCommand, "/lta/gait_override", self.on_override, RELIABLE)
         self.get_logger().info(f"gait selector '{selector}'")
 
@@ -57,10 +63,12 @@ class GaitSelectorNode(Node):
             self.get_logger().warning("rejected a /cmd_vel with NaN/inf; keeping the last command",
                                       throttle_duration_sec=1.0)
 
-    def on_cmd_vel_stamped(self, msg: TwistStamped) -> None:
-        if not self.command.on_stamped(msg):
-            self.get_logger().warning("rejected a stamped velocity command with NaN/inf",
-                                      throttle_duration_sec=1.0)
+    def on_script(self, msg: ScriptCommand) -> None:
+        if not self.command.on_script(msg):
+            self.get_logger().warning("rejected a ScriptCommand with NaN/inf", throttle_duration_sec=1.0)
+        elif self.held is not None and self.command.has_script(self.held.header.stamp):
+            held, self.held = self.held, None
+            self.on_state(held)
 
     def on_override(self, msg: GaitCommand) -> None:
         if msg.gait == GaitCommand.AUTO:
@@ -73,24 +81,31 @@ class GaitSelectorNode(Node):
         else:
             self.get_logger().warning(f"rejected override with unknown gait id {msg.gait}")
 
-    def choose(self, v_cmd: np.ndarray) -> tuple[int, int]:
+    def choose(self, v_cmd: np.ndarray, scripted: int) -> tuple[int, int]:
         if self.override is not None:
             return self.override, GaitCommand.SOURCE_OVERRIDE
+        if scripted != GaitCommand.AUTO:
+            return scripted, GaitCommand.SOURCE_OVERRIDE
         if self.fixed is not None:
             still = np.all(np.abs(v_cmd) < STILL)
             return (STAND if still else self.fixed), GaitCommand.SOURCE_RULE
         return froude_gait(v_cmd, self.run_froude), GaitCommand.SOURCE_RULE
 
     def on_state(self, msg: RobotState) -> None:
+        if (self.wait_for_script and not self.command.has_script(msg.header.stamp)
+                and self.count_publishers("/cmd_vel") <= 1):
+            self.held = msg  # answered when the script's command for this tick arrives
+            return
         if not self.gate.fresh(msg.header.stamp):
             if self.gate.answer is not None:
                 self.pub.publish(self.gate.answer)
             return
-        gait, source = self.choose(self.command.at(msg.header.stamp))
+        v_cmd, scripted = self.command.at(msg.header.stamp)
+        gait, source = self.choose(v_cmd, scripted)
         if gait != self.last:
             self.get_logger().info(f"gait: {NAMES[gait]}")
             self.last = gait
-        command = GaitCommand(gait=gait, source=source)
+        command = GaitCommand(gait=gait, source=source, velocity_command=v_cmd.astype(float))
         command.header.stamp = msg.header.stamp
         self.gate.answer = command
         self.pub.publish(command)

@@ -1,8 +1,9 @@
-"""The π_L node: RobotState + GaitReference + /cmd_vel in, JointCommand out.
+"""The π_L node: RobotState + GaitReference in, JointCommand out.
 
 One action per GaitReference (the scheduler answers each RobotState with one), computed from
 the RobotState of the same stamp and stamped with it, so the lockstep bridge can match it to
-its tick. The observation and the action mapping are ``lta_policies.observation``'s, the same
+its tick. The velocity command is the one the scheduler built the reference for (it travels in
+GaitReference), so π_L and the scheduler never disagree about it. The observation and the action mapping are ``lta_policies.observation``'s, the same
 functions the training env uses.
 """
 
@@ -12,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from geometry_msgs.msg import Twist, TwistStamped
 from lta_msgs.msg import GaitReference, JointCommand, RobotState
 from rclpy.node import Node
 
@@ -22,7 +22,7 @@ from lta_policies import SHIPPED_LOCOMOTION_POLICY
 from lta_policies.observation import joint_targets, locomotion_observation, observation_dim
 from lta_policies.ppo_config import load_actor
 from lta_sim import constants, conversions
-from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
+from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
 VARIANTS = ("bio", "no_beta", "no_se")
@@ -45,24 +45,10 @@ class LocomotionPolicyNode(Node):
                                   f"gives {observation_dim(self.variant)}")
         self.ticks = conversions.TickJoin(("state", "reference"))
         self.gate = conversions.StampGate()
-        self.command = conversions.VelocityCommand()
         self.pub = self.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(GaitReference, "/lta/gait_reference", self.on_reference, RELIABLE)
-        self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
-        self.create_subscription(TwistStamped, conversions.VelocityCommand.TOPIC_STAMPED,
-                                 self.on_cmd_vel_stamped, latched_qos(conversions.VelocityCommand.QOS_DEPTH))
         self.get_logger().info(f"π_L ({self.variant}) from {path}")
-
-    def on_cmd_vel(self, msg: Twist) -> None:
-        if not self.command.on_twist(msg):
-            self.get_logger().warning("rejected a /cmd_vel with NaN/inf; keeping the last command",
-                                      throttle_duration_sec=1.0)
-
-    def on_cmd_vel_stamped(self, msg: TwistStamped) -> None:
-        if not self.command.on_stamped(msg):
-            self.get_logger().warning("rejected a stamped velocity command with NaN/inf",
-                                      throttle_duration_sec=1.0)
 
     def on_state(self, msg: RobotState) -> None:
         self.join(msg.header.stamp, state=msg)
@@ -86,7 +72,7 @@ class LocomotionPolicyNode(Node):
     def act(self, state: RobotState, ref: GaitReference, t: float) -> JointCommand:
         beta = beta_l(np.asarray(ref.contact_ref)[None], np.asarray(ref.foot_x_ref)[None],
                       np.asarray(ref.foot_y_ref)[None], np.asarray(ref.foot_z_ref)[None])
-        v_cmd = self.command.at(state.header.stamp)[None]
+        v_cmd = np.asarray(ref.velocity_command, dtype=float)[None]  # what the scheduler used
         obs = locomotion_observation(beta, estimated_state(state).vector(), v_cmd, self.variant)
         with torch.inference_mode():
             action = self.actor(torch.as_tensor(obs, dtype=torch.float32)).numpy().astype(float)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth
+from lta_msgs.msg import JointCommand, ScriptCommand, SensorState, SimGroundTruth
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -27,7 +27,7 @@ from std_srvs.srv import Trigger
 
 from lta_sim import constants, conversions
 from lta_sim.backend import MujocoBackend
-from lta_sim.node_runtime import NodeConfigError, display_problem, reliable_qos, run_node
+from lta_sim.node_runtime import NodeConfigError, display_problem, latched_qos, reliable_qos, run_node
 from lta_sim.terrain import TERRAINS
 
 MODES = ("lockstep", "realtime")
@@ -52,6 +52,11 @@ class BridgeNode(Node):
         self.watchdog_timeout = float(self.declare_parameter("watchdog_timeout", 0.05).value)
         self.stand_without_commands = bool(self.declare_parameter("stand_without_commands", False).value)
         viewer = bool(self.declare_parameter("viewer", False).value)
+        # With a command script in the stack, lockstep advances only once the script has announced
+        # the next tick's command (lta_sim.conversions.VelocityCommand): a run is then reproducible
+        # however late the script player starts or however busy the machine is.
+        self.wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
+        self.announced_until = -1.0
 
         if self.terrain not in TERRAINS:
             raise NodeConfigError(f"unknown terrain '{self.terrain}'; valid: {', '.join(TERRAINS)}")
@@ -91,6 +96,9 @@ class BridgeNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE)
         self.create_subscription(JointCommand, "/lta/joint_command", self.on_command, RELIABLE)
         self.create_service(Trigger, "/lta/sim/reset", self.on_reset)
+        if self.wait_for_script:
+            self.create_subscription(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT, self.on_announced,
+                                     latched_qos(conversions.VelocityCommand.QOS_DEPTH))
 
         self.sensor, self.truth = self.backend.reset(seed=self.seed, terrain=self.terrain)
         self.viewer = self.open_viewer() if viewer else None
@@ -131,7 +139,21 @@ class BridgeNode(Node):
             if abs(stamp - self.sim_time) < 0.5 * self.control_dt:
                 self.pending = msg
                 if self.speed == 0:
-                    self.advance(*self.command_target(msg))
+                    self.advance_pending()
+
+    def on_announced(self, msg: ScriptCommand) -> None:
+        self.announced_until = max(self.announced_until, conversions.seconds(msg.header.stamp))
+        if self.pending is not None and self.speed == 0:
+            self.advance_pending()
+
+    def script_ready(self) -> bool:
+        """The next tick's scripted command is out, or no script drives the robot now."""
+        return (not self.wait_for_script or self.count_publishers("/cmd_vel") > 1
+                or self.announced_until >= self.sim_time + 0.5 * self.control_dt)
+
+    def advance_pending(self) -> None:
+        if self.pending is not None and self.script_ready():
+            self.advance(*self.command_target(self.pending))
 
     def on_reset(self, request, response):
         self.episode += 1
@@ -154,7 +176,7 @@ class BridgeNode(Node):
     def on_timer(self) -> None:
         if self.mode == "lockstep":
             if self.pending is not None:
-                self.advance(*self.command_target(self.pending))
+                self.advance_pending()
             elif self.stand_without_commands and self.commanders() == 0:
                 self.advance(*self.stand_target())
             return

@@ -164,25 +164,26 @@ class TickJoin:
 
 
 class VelocityCommand:
-    """The velocity command [v_x, v_y, ω_z] a node uses at a tick.
+    """The velocity command [v_x, v_y, ω_z] (and scripted gait) in force at a tick.
 
-    Tools publish plain Twist on /cmd_vel; the command-script player also publishes, ahead
-    (up to a second), a TwistStamped on /lta/cmd_vel_stamped whose stamp is the tick it is for. A tick that
-    has a stamped command uses it, so in lockstep every node sees the same command at the same
-    tick whatever the message order; otherwise the latest Twist holds.
+    Tools publish plain Twist on /cmd_vel. The command-script player also sends every tick's
+    command ahead of time as an ``lta_msgs/ScriptCommand`` stamped with its tick, latched; a tick
+    that has one uses it, so in lockstep the command at each tick does not depend on message
+    order or machine load. Otherwise the latest Twist holds.
     """
 
-    TOPIC_STAMPED = "/lta/cmd_vel_stamped"
+    TOPIC_SCRIPT = "/lta/script_command"
     # Latched deeper than the script's lookahead: a node that starts late still gets every tick.
     QOS_DEPTH = 200
+    NO_GAIT = 255  # GaitCommand.AUTO: the script leaves the gait to the selector
 
-    def __init__(self, keep: int = 50) -> None:
+    def __init__(self, keep: int = 400) -> None:
         self.latest = np.zeros(3)
-        self.stamped: dict[int, np.ndarray] = {}
+        self.scripted: dict[int, tuple[np.ndarray, int]] = {}
         self.keep = keep
 
     @staticmethod
-    def _key(stamp_msg: Time) -> int:
+    def key(stamp_msg: Time) -> int:
         return stamp_msg.sec * 10**9 + stamp_msg.nanosec
 
     def on_twist(self, msg) -> bool:
@@ -193,14 +194,19 @@ class VelocityCommand:
         self.latest = v
         return True
 
-    def on_stamped(self, msg) -> bool:
-        v = np.array([msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z], dtype=float)
+    def on_script(self, msg) -> bool:
+        """Take a ScriptCommand; False when its command holds NaN or inf."""
+        v = np.asarray(msg.velocity_command, dtype=float)
         if not np.all(np.isfinite(v)):
             return False
-        self.stamped[self._key(msg.header.stamp)] = v
-        if len(self.stamped) > self.keep:
-            self.stamped.pop(min(self.stamped))
+        self.scripted[self.key(msg.header.stamp)] = (v, int(msg.gait))
+        if len(self.scripted) > self.keep:
+            self.scripted.pop(min(self.scripted))
         return True
 
-    def at(self, stamp_msg: Time) -> np.ndarray:
-        return self.stamped.get(self._key(stamp_msg), self.latest)
+    def has_script(self, stamp_msg: Time) -> bool:
+        return self.key(stamp_msg) in self.scripted
+
+    def at(self, stamp_msg: Time) -> tuple[np.ndarray, int]:
+        """(v_cmd, scripted gait or NO_GAIT) for the tick ``stamp_msg``."""
+        return self.scripted.get(self.key(stamp_msg), (self.latest, self.NO_GAIT))
