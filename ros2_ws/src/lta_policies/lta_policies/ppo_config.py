@@ -55,9 +55,8 @@ flowing. This is optional, because the floor itself holds either way.
 
 Deployment: ``export_actor()`` writes the actor MLP and its observation normalizer to one small file (about
 0.8 MB for 69 -> 512-256-128 -> 12). The default is a plain tensor dict that ``load_actor()`` rebuilds with
-only torch (``torch.load(weights_only=True)``). ``kind="torchscript"`` writes a TorchScript archive instead,
-though ``torch.jit.script`` is deprecated in torch 2.13. Neither file needs rsl_rl, and this module does not
-import rsl_rl, so a ROS node can import ``load_actor`` from here. The deployed module takes the
+only torch (``torch.load(weights_only=True)``; TorchScript is deprecated in torch 2.13). The file needs no
+rsl_rl, and this module does not import rsl_rl, so a ROS node can import ``load_actor`` from here. The deployed module takes the
 *concatenation of the actor's obs groups* (here just ``"policy"``) as one ``(N, obs_dim)`` tensor and returns
 the deterministic action mean, as ``OnPolicyRunner.export_policy_to_jit`` does.
 """
@@ -66,7 +65,6 @@ from __future__ import annotations
 
 import copy
 import os
-import zipfile
 from typing import Any
 
 import torch
@@ -76,7 +74,7 @@ from torch import nn
 ASYMMETRIC_OBS_GROUPS = {"actor": ["policy"], "critic": ["policy", "privileged"]}
 
 # rsl_rl.utils.resolve_nn_activation names; "leaky_relu" is not one of them ("lrelu" is).
-_ACTIVATION_ALIASES = {"leaky_relu": "lrelu", "leakyrelu": "lrelu", "silu": "swish", "celu": "crelu"}
+_ACTIVATION_ALIASES = {"leaky_relu": "lrelu"}
 
 EXPORT_FORMAT = "lta_actor/1"
 
@@ -210,27 +208,9 @@ def install_std_floor(runner: Any):
 # Deployment export (no rsl_rl needed to load)
 # --------------------------------------------------------------------------------------------------------
 
-_ACTIVATIONS = {
-    "LeakyReLU": lambda p: nn.LeakyReLU(p),
-    "ELU": lambda p: nn.ELU(p),
-    "ReLU": lambda p: nn.ReLU(),
-    "Tanh": lambda p: nn.Tanh(),
-    "SELU": lambda p: nn.SELU(),
-    "CELU": lambda p: nn.CELU(p),
-    "SiLU": lambda p: nn.SiLU(),
-    "GELU": lambda p: nn.GELU(),
-    "Mish": lambda p: nn.Mish(),
-    "Softplus": lambda p: nn.Softplus(),
-    "Sigmoid": lambda p: nn.Sigmoid(),
-    "Identity": lambda p: nn.Identity(),
-}
-# rsl_rl activation name -> (torch class name, parameter) as resolve_nn_activation builds it.
-_RSL_ACTIVATIONS = {
-    "lrelu": ("LeakyReLU", 0.01), "elu": ("ELU", 1.0), "relu": ("ReLU", 0.0), "tanh": ("Tanh", 0.0),
-    "selu": ("SELU", 0.0), "crelu": ("CELU", 1.0), "swish": ("SiLU", 0.0), "gelu": ("GELU", 0.0),
-    "mish": ("Mish", 0.0), "softplus": ("Softplus", 0.0), "sigmoid": ("Sigmoid", 0.0),
-    "identity": ("Identity", 0.0),
-}
+# The deployed actor's activation, as rsl_rl builds it: LeakyReLU (the paper's), torch's slope.
+_ACTIVATIONS = {"LeakyReLU": nn.LeakyReLU}
+_RSL_ACTIVATIONS = {"lrelu": ("LeakyReLU", 0.01)}
 
 
 class DeployedActor(nn.Module):
@@ -251,6 +231,8 @@ class DeployedActor(nn.Module):
         for i, (d_in, d_out) in enumerate(zip(layer_dims[:-1], layer_dims[1:])):
             layers.append(nn.Linear(d_in, d_out))
             if i < len(layer_dims) - 2:
+                if activation not in _ACTIVATIONS:
+                    raise ValueError(f"unsupported activation {activation!r}; the actor uses LeakyReLU")
                 layers.append(_ACTIVATIONS[activation](act_param))
         # Same indices as rsl_rl's MLP (Linear at 0, 2, 4, ...), so its state-dict keys map one to one.
         self.mlp = nn.Sequential(*layers)
@@ -277,8 +259,7 @@ def _actor_state(src: Any) -> tuple[dict, str | None, float]:
     return policy.state_dict(), name, param
 
 
-def export_actor(runner_or_policy: Any, path: str | os.PathLike, kind: str = "state_dict",
-                 activation: str = "leaky_relu", obs_groups: list[str] | None = None,
+def export_actor(runner_or_policy: Any, path: str | os.PathLike, activation: str = "leaky_relu", obs_groups: list[str] | None = None,
                  obs_eps: float = 1e-2) -> DeployedActor:
     """Write the actor MLP and its observation normalizer to ``path`` for deployment. Returns the module.
 
@@ -287,7 +268,6 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike, kind: str = "st
     groups, so pass ``activation`` / ``obs_groups`` for it; they are read from the model otherwise.
     ``obs_eps`` is read from the model's ``EmpiricalNormalization`` when there is one; for a checkpoint it must
     match that (1e-2 in rsl_rl 5.5.1).
-    ``kind``: ``"state_dict"`` (plain tensors, load with ``load_actor``) or ``"torchscript"``.
     """
     state, act_name, act_param = _actor_state(runner_or_policy)
     if act_name is None:
@@ -309,35 +289,26 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike, kind: str = "st
     actor = actor.cpu().eval()
 
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    if kind == "torchscript":
-        torch.jit.script(actor).save(str(path))
-    elif kind == "state_dict":
-        std_key = next((k for k in state if k.startswith("distribution.")), None)
-        torch.save({
-            "format": EXPORT_FORMAT,
-            "layer_dims": dims,
-            "activation": act_name,
-            "activation_param": act_param,
-            "obs_eps": actor.obs_eps,
-            "obs_groups": list(obs_groups),
-            "state_dict": {k: v.detach().clone() for k, v in actor.state_dict().items()},
-            # training-time exploration std, for reference only; the deployed actor outputs the mean
-            "train_std": state[std_key].detach().clone() if std_key else None,
-        }, path)
-    else:
-        raise ValueError(f"kind must be 'state_dict' or 'torchscript', got {kind!r}")
+    std_key = next((k for k in state if k.startswith("distribution.")), None)
+    torch.save({
+        "format": EXPORT_FORMAT,
+        "layer_dims": dims,
+        "activation": act_name,
+        "activation_param": act_param,
+        "obs_eps": actor.obs_eps,
+        "obs_groups": list(obs_groups),
+        "state_dict": {k: v.detach().clone() for k, v in actor.state_dict().items()},
+        # training-time exploration std, for reference only; the deployed actor outputs the mean
+        "train_std": state[std_key].detach().clone() if std_key else None,
+    }, path)
     return actor
 
 
 def load_actor(path: str | os.PathLike, map_location: str = "cpu") -> nn.Module:
     """Load an ``export_actor`` file with torch alone. Input ``(N, obs_dim)``, output ``(N, num_actions)``.
 
-    Both kinds expose ``.obs_dim``, ``.num_actions`` and ``.obs_groups`` (concatenate those groups in order).
+    It exposes ``.obs_dim``, ``.num_actions`` and ``.obs_groups`` (concatenate those groups in order).
     """
-    with zipfile.ZipFile(path) as zf:
-        is_script = any("/code/" in n for n in zf.namelist())
-    if is_script:
-        return torch.jit.load(str(path), map_location=map_location).eval()
     blob = torch.load(path, map_location=map_location, weights_only=True)
     if blob.get("format") != EXPORT_FORMAT:
         raise ValueError(f"{path}: not an {EXPORT_FORMAT} file")

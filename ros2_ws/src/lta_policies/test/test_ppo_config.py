@@ -73,14 +73,13 @@ def test_learn_checkpoint_resume_export(tmp_path, one_thread):
 
     obs = DummyEnv().get_observations()
     expected = runner.get_inference_policy()(obs)
-    for kind, name in (("state_dict", "actor.pt"), ("torchscript", "actor_ts.pt")):
-        export_actor(runner, tmp_path / name, kind=kind)
-        assert (tmp_path / name).stat().st_size < 3e6
-        actor = load_actor(tmp_path / name)
-        with torch.no_grad():
-            actions = actor(obs["policy"])
-        assert actions.shape == (N_ENVS, N_ACT) and list(actor.obs_groups) == ["policy"]
-        torch.testing.assert_close(actions, expected)
+    export_actor(runner, tmp_path / "actor.pt")
+    assert (tmp_path / "actor.pt").stat().st_size < 3e6
+    actor = load_actor(tmp_path / "actor.pt")
+    with torch.no_grad():
+        actions = actor(obs["policy"])
+    assert actions.shape == (N_ENVS, N_ACT) and list(actor.obs_groups) == ["policy"]
+    torch.testing.assert_close(actions, expected)
     # the checkpoint alone (what a ROS-side tool would have) gives the same actor
     torch.testing.assert_close(export_actor(str(ckpt), tmp_path / "c.pt")(obs["policy"]),
                                resumed.get_inference_policy()(obs))
