@@ -1,18 +1,20 @@
 """Offline analysis of an LTA recording: the paper's metrics, gait usage and plots.
 
-    python -m lta_bringup.analyze RUN.mcap [-o DIR] [--no-plots]
+    python -m lta_bringup.analyze RUN.mcap [-o DIR] [--no-plots] [--video]
 
 Reads /lta/sim/ground_truth, /lta/sensor_state, /lta/gait_reference and /cmd_vel, pairs them by
 header stamp, and computes with the metrics core (lta_policies.metrics): velocity error, contact
 error (actual vs reference contacts), stability error, CoT, torque saturation tau_%, external work
 W_ext per gait cycle, falls, distance and gait usage. With -o it writes metrics.json and PNG plots:
-velocity tracking, gait timeline, reference vs actual contact diagram, and metric heat strips.
+velocity tracking, gait timeline, reference vs actual contact diagram, and metric heat strips;
+with --video also run.mp4, rendered headless from the recorded ground truth.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,7 +23,7 @@ import numpy as np
 from lta_bgs.gaits import NAMES
 from lta_policies import metrics
 from lta_sim import constants as C
-from lta_sim.backend import quat_to_matrix
+from lta_sim.rotations import quat_to_matrix
 
 TOPICS = ("/lta/sim/ground_truth", "/lta/sensor_state", "/lta/gait_reference", "/cmd_vel")
 
@@ -45,6 +47,8 @@ class Recording:
     phase: np.ndarray           # (T, 4)
     gait: np.ndarray            # (T,)
     v_cmd: np.ndarray           # (T, 3) the last /cmd_vel before the tick
+    qpos: np.ndarray            # (T, nq) MuJoCo qpos, for the video
+    terrain: str
 
 
 def vec(v) -> list[float]:
@@ -103,6 +107,8 @@ def read_recording(path: Path) -> Recording:
         phase=np.array([list(m.phase) for m in ref]),
         gait=np.array([m.gait for m in ref]),
         v_cmd=v_cmd,
+        qpos=np.array([list(m.qpos) for m in truth]),
+        terrain=truth[0].terrain or "flat",
     )
 
 
@@ -202,14 +208,27 @@ def _save(fig, path: Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # Headless rendering for --video: MuJoCo reads this when it is first imported (by video.py).
+    os.environ.setdefault("MUJOCO_GL", "osmesa")
     parser = argparse.ArgumentParser(prog="python -m lta_bringup.analyze", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("recording", type=Path, help="an MCAP written by the LTA recorder")
     parser.add_argument("-o", "--out-dir", type=Path, help="write metrics.json and the plots here")
     parser.add_argument("--no-plots", action="store_true", help="with -o: write only metrics.json")
+    parser.add_argument("--video", action="store_true",
+                        help="with -o: also render run.mp4 headless from the ground truth (needs libosmesa6)")
+    parser.add_argument("--terrain-seed", type=int, default=0,
+                        help="seed of the recorded terrain, for the video of a rough-terrain run (default: 0)")
     args = parser.parse_args(argv)
     if not args.recording.is_file():
         parser.error(f"no such file: {args.recording}")
+    if args.video:
+        from lta_bringup.video import osmesa_problem
+
+        if not args.out_dir:
+            parser.error("--video needs -o DIR")
+        if osmesa_problem():
+            parser.error(osmesa_problem())
     try:
         rec = read_recording(args.recording)
     except ValueError as error:
@@ -222,6 +241,13 @@ def main(argv: list[str] | None = None) -> int:
         if not args.no_plots:
             for path in plot(rec, result["series"], args.out_dir):
                 print(f"wrote {path}")
+        if args.video:
+            from lta_bringup.video import render_video
+
+            if rec.qpos.shape[1] == 0:
+                parser.exit(1, f"error: {args.recording} holds no qpos in its ground truth: nothing to render\n")
+            video = render_video(rec.qpos, rec.t, rec.terrain, args.out_dir / "run.mp4", args.terrain_seed)
+            print(f"wrote {video}")
     return 0
 
 

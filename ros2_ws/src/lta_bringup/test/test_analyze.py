@@ -14,6 +14,7 @@ from rclpy.serialization import serialize_message
 from lta_bgs.gaits import TROT
 from lta_bringup.analyze import main
 from lta_bringup.msg_definitions import full_definition
+from lta_bringup.video import osmesa_problem
 from lta_sim import constants as C
 from lta_sim.conversions import stamp
 
@@ -39,6 +40,7 @@ def write_walk(path):
             truth.base_pose.position.x = SPEED * t
             truth.base_pose.orientation.w = 1.0
             truth.base_twist.linear.x = truth.base_linear_velocity_body.x = SPEED
+            truth.qpos = [SPEED * t, 0.0, 0.28, 1.0, 0.0, 0.0, 0.0, *C.NOMINAL_Q]
             sensor = SensorState(tau=np.full(12, 2.0), q_dot=np.full(12, 1.0))
             ref = GaitReference(contact_ref=contacts, gait=TROT, phase=np.full(4, (t / 0.4) % 1.0))
             cmd = Twist()
@@ -69,3 +71,22 @@ def test_metrics_of_a_perfect_straight_walk(tmp_path, capsys):
     for name in ("velocity_tracking", "gait_timeline", "contact_diagram", "metric_strips"):
         assert (tmp_path / "out" / f"{name}.png").stat().st_size > 1000
     assert "gait usage         trot 100 %" in capsys.readouterr().out
+
+
+@pytest.mark.skipif(osmesa_problem() is not None, reason="needs libosmesa6 (.ci/run installs it)")
+def test_video_renders_headless(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    path = tmp_path / "walk.mcap"
+    write_walk(path)
+    env = dict(os.environ, MUJOCO_GL="osmesa")
+    result = subprocess.run([sys.executable, "-m", "lta_bringup.analyze", str(path), "-o", str(tmp_path / "out"),
+                             "--no-plots", "--video"], env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    import imageio.v2 as imageio
+
+    frames = [frame for frame in imageio.get_reader(str(tmp_path / "out" / "run.mp4"), format="ffmpeg")]
+    assert len(frames) == int(TICKS * DT * 30) and frames[0].shape == (360, 480, 3)
+    assert frames[0].std() > 5  # a picture, not a blank frame

@@ -42,7 +42,7 @@ import numpy as np
 
 from lta_estimator.estimator import EstimatorParams, StateEstimator
 from lta_estimator.noise import add_sensor_noise
-from lta_estimator.orientation import quat_to_matrix
+from lta_sim.rotations import quat_to_matrix
 from lta_sim.constants import CONTROL_DT, KD, KP, NOMINAL_Q, NUM_JOINTS
 from lta_sim.state import SensorData
 

@@ -26,7 +26,8 @@ import numpy as np
 
 from lta_estimator.contact import ContactDetector, ContactParams
 from lta_estimator.kinematics import forward_kinematics
-from lta_estimator.orientation import MahonyFilter, OrientationParams, quat_to_matrix
+from lta_estimator.orientation import MahonyFilter, OrientationParams
+from lta_sim.rotations import quat_to_matrix
 from lta_estimator.velocity_kf import VelocityKF, VelocityKFParams
 from lta_sim.constants import CONTROL_DT, FOOT_RADIUS, GRAVITY, NOMINAL_BASE_HEIGHT, NOMINAL_Q
 from lta_sim.state import SensorData

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lta_estimator.kinematics import foot_positions, inverse_kinematics
-from lta_estimator.orientation import quat_to_matrix
+from lta_sim.rotations import quat_to_matrix
 from lta_sim.constants import FOOT_RADIUS, GRAVITY, NOMINAL_BASE_HEIGHT, NOMINAL_Q, TOTAL_MASS
 from lta_sim.state import SensorData
 

@@ -17,6 +17,7 @@ from mujoco import rollout
 
 from lta_sim import constants as C
 from lta_sim.model import build_model, model_index, set_pd_gains
+from lta_sim.rotations import quat_to_matrix
 from lta_sim.state import GroundTruth, SensorData
 from lta_sim.terrain import Terrain, make_terrain
 
@@ -304,13 +305,3 @@ class MujocoBackend(Backend):
             time=state[:, 0],
         )
         return sensors, truth
-
-
-def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
-    """(N, 4) unit quaternions w, x, y, z -> (N, 3, 3) rotation matrices."""
-    w, x, y, z = quat.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], axis=1)
