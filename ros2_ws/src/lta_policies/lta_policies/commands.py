@@ -186,3 +186,21 @@ class ScriptedCommands:
             self.v_cmd[i] = (step.vx, step.vy, step.wz)
             self.gait[i] = froude_gait(self.v_cmd[i], self.run_froude) if step.gait == AUTO else step.gait
         return self.v_cmd, self.gait
+
+
+class GaitCycleCommands:
+    """Fixed per-robot velocity commands; the commanded gait steps through ``gaits`` every
+    ``period`` seconds, each robot from its own offset (the paper's Figure 3a protocol)."""
+
+    def __init__(self, v_cmd: np.ndarray, gaits: tuple[int, ...], period: float, offsets: np.ndarray) -> None:
+        self.v_cmd = np.array(v_cmd, dtype=float)
+        self.cycle, self.period, self.offsets = np.asarray(gaits), period, np.asarray(offsets)
+        self.gait = self.cycle[self.offsets % len(self.cycle)]
+
+    def reset(self, ids: np.ndarray) -> None:
+        """Commands are fixed and gaits follow the robot's clock: nothing to reset."""
+
+    def update(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        slot = np.floor(np.round(t, 6) / self.period).astype(int)
+        self.gait = self.cycle[(self.offsets + slot) % len(self.cycle)]
+        return self.v_cmd, self.gait

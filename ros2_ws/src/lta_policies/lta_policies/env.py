@@ -6,7 +6,8 @@ One step, per control tick, for N robots (Methods "Policy Training", "Locomotion
     v_cmd, Γ, s  ->  GaitScheduler  ->  β_L
     o_L = [β_L, s, v_cmd] (69; ``no_beta``: [s, v_cmd], 53); r_L from lta_policies.rewards.
 The critic also sees privileged simulator truth (an asymmetric critic; the deployed actor's
-inputs are unchanged). Flat ground only, as the paper trains π_L.
+inputs are unchanged). Training is on flat ground only, as the paper trains π_L; evaluation can
+put the robots on any terrain.
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ class LocomotionEnvConfig:
     threads: int = 2
     seed: int = 0
     episode_seconds: float = 10.0
+    terrain: str = "flat"              # π_L trains on flat ground only (Policy Training)
     commands: CommandConfig = field(default_factory=CommandConfig)
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     weights: rewards.RewardWeights = field(default_factory=rewards.RewardWeights)
@@ -106,20 +108,23 @@ def truth_state(sensor: SensorData, truth: GroundTruth) -> EstimatedState:
 class LocomotionEnv:
     """rsl_rl VecEnv (v5) for π_L. Observation groups: "policy" (o_L) and "privileged"."""
 
-    def __init__(self, cfg: LocomotionEnvConfig = LocomotionEnvConfig()) -> None:
+    def __init__(self, cfg: LocomotionEnvConfig = LocomotionEnvConfig(), commands=None) -> None:
+        """``commands``: a command source of lta_policies.commands (default: from ``cfg``)."""
         self.cfg = cfg
         self.num_envs = n = cfg.num_envs
         self.num_actions = C.NUM_JOINTS
         self.device = torch.device(cfg.device)
         self.rng = np.random.default_rng(cfg.seed)
-        self.backend = MujocoBackend(num_envs=n, terrain="flat", seed=cfg.seed, threads=cfg.threads)
+        self.backend = MujocoBackend(num_envs=n, terrain=cfg.terrain, seed=cfg.seed, threads=cfg.threads)
         self.dt = self.backend.control_dt
         self.max_episode_length = int(round(cfg.episode_seconds / self.dt))
         self.estimator = StateEstimator(n, dt=self.dt)
         self.scheduler = GaitScheduler(n, dt=self.dt)
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
 
-        if cfg.script is not None:
+        if commands is not None:
+            self.commands = commands
+        elif cfg.script is not None:
             self.commands = ScriptedCommands(n, list(cfg.script))
         else:
             self.commands = RandomCommands(n, self.dt, self.rng, cfg.commands, cfg.held_gaits)

@@ -1,10 +1,13 @@
-"""Evaluate a trained π_L per gait on flat ground, in the training env (estimator in the loop).
+"""Evaluate a trained π_L in the training env (batched, estimator in the loop, no ROS).
 
-    python -m lta_policies.evaluate RUN_DIR/actor.pt [--variant bio] [--robots-per-gait 8]
-        [--seconds 10] [--seed 123] [--json OUT.json]
+    python -m lta_policies.evaluate locomotion --policy PATH [--protocol fig3a|gaits] [--variant bio]
+        [--out DIR] [--seed S] [--threads N]
 
-Each robot holds one gait for the whole run under Table 4 commands (the stand gait with a zero
-command). Per gait it prints: contact-schedule match (actual contacts vs the BGS reference, %),
+``fig3a`` (default): the paper's Figure 3a study (lta_policies.fig3a): a CSV with the authors'
+columns and a markdown table side by side with the paper's numbers, plus a per-gait table.
+
+``gaits``: each robot holds one gait for the whole run under Table 4 commands (the stand gait
+with a zero command). Per gait it prints: contact-schedule match (actual contacts vs the BGS reference, %),
 mean velocity error ||v - v_cmd|| over (v_x, v_y, ω_z), forward-velocity error, and falls per
 robot-minute; and the estimator's accuracy on these walking robots (velocity RMSE, height RMSE,
 tilt error, contact accuracy), the figures the estimator issue asks to re-run with a policy.
@@ -110,17 +113,27 @@ def format_result(result: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m lta_policies.evaluate", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("actor", type=Path, help="deployment weights (actor.pt) or a model_<it>.pt checkpoint")
+    parser.add_argument("policy_kind", choices=["locomotion"], metavar="locomotion", help="which policy: π_L")
+    parser.add_argument("--policy", type=Path, required=True,
+                        help="deployment weights (e.g. lta_policies/data/pi_L_bio.pt) or a model_<it>.pt checkpoint")
+    parser.add_argument("--protocol", choices=["fig3a", "gaits"], default="fig3a", help="default: fig3a")
+    parser.add_argument("--out", type=Path, default=Path("runs/eval"), help="fig3a: where the CSV and markdown go")
     parser.add_argument("--variant", choices=VARIANTS, default="bio", help="the variant it was trained as")
-    parser.add_argument("--robots-per-gait", type=int, default=8, help="robots holding each gait (default: 8)")
-    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds (default: 10)")
+    parser.add_argument("--robots-per-gait", type=int, default=8, help="gaits: robots holding each gait (default: 8)")
+    parser.add_argument("--seconds", type=float, default=10.0, help="gaits: simulated seconds (default: 10)")
     parser.add_argument("--seed", type=int, default=123, help="seed of commands and noise (default: 123)")
     parser.add_argument("--threads", type=int, default=2, help="MuJoCo threads (default: 2)")
-    parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    parser.add_argument("--json", type=Path, help="gaits: also write the figures to this JSON file")
     args = parser.parse_args(argv)
-    if not args.actor.is_file():
-        parser.error(f"no such file: {args.actor}")
-    result = evaluate(args.actor, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)
+    if not args.policy.is_file():
+        parser.error(f"no such file: {args.policy}")
+    if args.protocol == "fig3a":
+        from lta_policies.fig3a import run_protocol
+
+        print(run_protocol(actor_from_file(args.policy), args.variant, args.out, args.seed, args.threads))
+        print(f"[evaluate] wrote {args.out}/fig3a_{args.variant}.csv and .md")
+        return 0
+    result = evaluate(args.policy, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)
     print(format_result(result))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))

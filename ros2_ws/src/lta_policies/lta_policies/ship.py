@@ -80,8 +80,9 @@ def main(argv: list[str] | None = None) -> int:
         "commit": run_commit(args.run_dir),
         "command": command,
         "machine": f"{env_cfg['threads']} MuJoCo threads, torch device {env_cfg['device']}",
-        "evaluation_command": f"python -m lta_policies.evaluate {weights.name} --variant {env_cfg['variant']} "
-                              f"--robots-per-gait {args.robots_per_gait} --seconds {args.seconds:g} --seed 123",
+        "evaluation_command": f"python -m lta_policies.evaluate locomotion --policy {weights.name} --protocol gaits "
+                              f"--variant {env_cfg['variant']} --robots-per-gait {args.robots_per_gait} "
+                              f"--seconds {args.seconds:g} --seed 123",
         "evaluation": result,
     }
     (args.out_dir / f"{args.name}.json").write_text(json.dumps(record, indent=2))

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
 import pytest
 import torch
 
+from lta_policies import SHIPPED_LOCOMOTION_POLICY
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.ppo_config import load_actor
 from lta_policies.evaluate import main as evaluate_main
@@ -53,7 +55,8 @@ def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
     assert provenance["sessions"][0]["samples"] == 8 * 8 * 2
 
     out = tmp_path / "eval.json"
-    assert evaluate_main([str(run / "model_0.pt"), "--robots-per-gait", "1", "--seconds", "1.5",
+    assert evaluate_main(["locomotion", "--policy", str(run / "model_0.pt"), "--protocol", "gaits",
+                          "--robots-per-gait", "1", "--seconds", "1.5",
                           "--threads", "1", "--json", str(out)]) == 0
     result = json.loads(out.read_text())
     assert set(result["gaits"]) == {"stand", "trot", "run", "bound", "pronk", "limp", "amble", "hop"}
@@ -64,3 +67,18 @@ def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
     record = json.loads((tmp_path / "ship" / "pi.json").read_text())
     assert record["iteration"] == 1 and record["samples"] == 2 * 8 * 8 and record["seed"] == 0
     assert record["command"].endswith("--runs-dir " + str(tmp_path)) and "trot" in record["evaluation"]["gaits"]
+
+
+def test_fig3a_protocol_writes_the_papers_columns(tmp_path):
+    from lta_policies.fig3a import COLUMNS, run_protocol
+
+    actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
+    markdown = run_protocol(actor, "bio", tmp_path, threads=1, terrains=(0, 2), grid=((0.5,), (0.0, 0.4), 1))
+    rows = list(csv.DictReader((tmp_path / "fig3a_bio.csv").open()))
+    assert tuple(rows[0]) == COLUMNS and len(rows) == 4
+    assert {r["terr_freq"] for r in rows} == {"0.0", "2.0"}
+    for r in rows:
+        errors = [float(r[c]) for c in ("x_vel_err", "y_vel_err", "yaw_vel_err")]
+        assert float(r["cmd_err"]) == pytest.approx(sum(errors))
+        assert 0.0 <= float(r["cont_err"]) <= 100.0
+    assert "| flat |" in markdown and "| h2 |" in markdown and "| bound |" in markdown

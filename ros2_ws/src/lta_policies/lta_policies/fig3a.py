@@ -1,0 +1,129 @@
+"""The paper's Figure 3a locomotion study, batched in the training env (no ROS).
+
+Commands v_x in {0, .25, .5, .75, 1} m/s x yaw rate in {-.8, -.4, 0, .4, .8} rad/s, on terrains
+h0..h3, 5 repeats each (500 trials); within a trial the commanded gait steps through the seven
+moving gaits every 1 s, each repeat starting from another gait. Sensor noise of Table 4 is on;
+the robot is nominal (no randomisation). A trial fails when the robot falls. Per trial the CSV
+has the columns of the authors' data_fig3_fig3a_pi_bio.csv: mean absolute error of each velocity
+component, cmd_err = x + y + yaw errors, cont_err in %, terr_freq (0..3), failed.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lta_bgs.gaits import NAMES, STAND
+from lta_policies.commands import GaitCycleCommands
+from lta_policies.env import LocomotionEnv, LocomotionEnvConfig, RandomizationConfig
+
+VX = (0.0, 0.25, 0.5, 0.75, 1.0)
+YAW = (-0.8, -0.4, 0.0, 0.4, 0.8)
+TERRAINS = ("flat", "h1", "h2", "h3")  # terr_freq 0..3 in the authors' files
+REPEATS = 5
+GAIT_PERIOD_S = 1.0
+MOVING_GAITS = tuple(g for g in range(len(NAMES)) if g != STAND)
+WARMUP_S = 1.0
+TRIAL_S = WARMUP_S + GAIT_PERIOD_S * len(MOVING_GAITS)
+COLUMNS = ("vel_cmd_x", "vel_cmd_y", "vel_cmd_yaw", "x_vel_err", "y_vel_err", "z_vel_err", "roll_vel_err",
+           "pitch_vel_err", "yaw_vel_err", "cmd_err", "cont_err", "terr_freq", "failed")
+# The paper's π_L^bio (shared/paper_data/README.md, from the authors' data_fig3_fig3a_pi_bio.csv):
+# falls of 125, mean cmd_err of the trials that did not fail, mean cont_err [%], per terrain.
+PAPER = {"falls": (0, 0, 0, 0), "cmd_err": (0.140, 0.155, 0.168, 0.185), "cont_err": (8.9, 10.7, 12.8, 16.4)}
+NOMINAL = RandomizationConfig(friction_std=0.0, trunk_mass_std=0.0, gain_std=0.0, init_q_range=0.0)
+
+
+def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int,
+                grid=(VX, YAW, REPEATS)) -> tuple[list[dict], dict]:
+    """All trials of one terrain at once; returns the CSV rows and per-gait sums."""
+    vxs, yaws, repeats = grid
+    trials = list(itertools.product(vxs, yaws, range(repeats)))
+    n = len(trials)
+    v_cmd = np.array([[vx, 0.0, yaw] for vx, yaw, _ in trials])
+    offsets = np.array([repeat for _, _, repeat in trials])
+    commands = GaitCycleCommands(v_cmd, MOVING_GAITS, GAIT_PERIOD_S, offsets)
+    cfg = LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed + terrain_index,
+                              episode_seconds=TRIAL_S + 10.0, terrain=TERRAINS[terrain_index],
+                              randomization=NOMINAL)
+    env = LocomotionEnv(cfg, commands=commands)
+    abs_err = np.zeros((n, 6))
+    contact_mismatch = np.zeros(n)
+    ticks = np.zeros(n)
+    failed = np.zeros(n, dtype=bool)
+    per_gait = {g: {"contact": 0.0, "velocity": 0.0, "ticks": 0} for g in MOVING_GAITS}
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for _ in range(int(round(TRIAL_S / env.dt))):
+            obs, _, done, extras = env.step(actor(obs["policy"]))
+            failed |= done.numpy() & ~extras["time_outs"].numpy()
+            live = (env.time >= WARMUP_S) & ~failed
+            truth = env.truth
+            actual = np.concatenate([truth.base_linear_velocity_body, truth.base_angular_velocity], axis=1)
+            target = np.zeros((n, 6))
+            target[:, 0], target[:, 5] = v_cmd[:, 0], v_cmd[:, 2]
+            err = np.abs(actual - target)
+            mismatch = (truth.foot_contact != env.reference.contact_ref).mean(axis=1)
+            abs_err += live[:, None] * err
+            contact_mismatch += live * mismatch
+            ticks += live
+            for g in MOVING_GAITS:
+                mask = live & (env.gait == g)
+                per_gait[g]["contact"] += mismatch[mask].sum()
+                per_gait[g]["velocity"] += (err[mask][:, [0, 1, 5]]).sum(axis=1).sum()
+                per_gait[g]["ticks"] += int(mask.sum())
+    env.backend.close()
+    mean_err = abs_err / np.maximum(ticks, 1)[:, None]
+    rows = []
+    for i, (vx, yaw, _) in enumerate(trials):
+        e = mean_err[i]
+        rows.append(dict(zip(COLUMNS, (vx, 0.0, yaw, *e, e[0] + e[1] + e[5],
+                                       100 * contact_mismatch[i] / max(ticks[i], 1),
+                                       float(terrain_index), int(failed[i])))))
+    return rows, per_gait
+
+
+def run_protocol(actor, variant: str, out_dir: Path, seed: int = 0, threads: int = 2,
+                 terrains: tuple[int, ...] = (0, 1, 2, 3), grid=(VX, YAW, REPEATS)) -> str:
+    """Run the study, write fig3a_<variant>.csv and .md into ``out_dir``; returns the markdown."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows, gait_tables = [], {}
+    for k in terrains:
+        terrain_rows, gait_tables[k] = run_terrain(actor, variant, k, seed, threads, grid)
+        rows += terrain_rows
+        print(f"[fig3a] {TERRAINS[k]}: {sum(r['failed'] for r in terrain_rows)} of {len(terrain_rows)} failed",
+              flush=True)
+    with open(out_dir / f"fig3a_{variant}.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    markdown = format_tables(rows, gait_tables, variant)
+    (out_dir / f"fig3a_{variant}.md").write_text(markdown)
+    return markdown
+
+
+def format_tables(rows: list[dict], gait_tables: dict, variant: str) -> str:
+    lines = [f"### Figure 3a protocol, π_L {variant} (ours) vs the paper's π_L^bio", "",
+             "| terrain | falls (ours / paper) | mean cmd_err (ours / paper) | mean contact error % (ours / paper) |",
+             "|---|---|---|---|"]
+    for k in sorted(gait_tables):
+        mine = [r for r in rows if int(r["terr_freq"]) == k]
+        ok = [r for r in mine if not r["failed"]]
+        cmd = np.mean([r["cmd_err"] for r in ok]) if ok else float("nan")
+        cont = np.mean([r["cont_err"] for r in ok]) if ok else float("nan")
+        lines.append(f"| {TERRAINS[k]} | {sum(r['failed'] for r in mine)} of {len(mine)} / {PAPER['falls'][k]} | "
+                     f"{cmd:.3f} / {PAPER['cmd_err'][k]:.3f} | {cont:.1f} / {PAPER['cont_err'][k]:.1f} |")
+    lines += ["", "Per commanded gait (trials that did not fail; velocity error = |x| + |y| + |yaw| errors):", "",
+              "| gait | " + " | ".join(f"{TERRAINS[k]} contact % / vel err" for k in sorted(gait_tables)) + " |",
+              "|---|" + "---|" * len(gait_tables)]
+    for g in MOVING_GAITS:
+        cells = []
+        for k in sorted(gait_tables):
+            t = gait_tables[k][g]
+            n = max(t["ticks"], 1)
+            cells.append(f"{100 * t['contact'] / n:.1f} / {t['velocity'] / n:.3f}")
+        lines.append(f"| {NAMES[g]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
