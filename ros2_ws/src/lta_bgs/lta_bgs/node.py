@@ -107,7 +107,7 @@ class GaitSchedulerNode(Node):
                 self.pub.publish(self.gate.answer)
             return
         out = self.scheduler.step(
-            v_cmd=(self.command.latest if v_cmd is None else v_cmd)[None],
+            v_cmd=(self.command.current() if v_cmd is None else v_cmd)[None],
             gait_request=np.array([self.gait_request]),
             v_body=np.asarray(msg.v_body, dtype=float)[None],
             omega_body=np.asarray(msg.omega_body, dtype=float)[None],

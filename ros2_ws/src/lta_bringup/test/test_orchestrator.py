@@ -79,3 +79,30 @@ def test_viewer_without_a_display_fails_with_one_clear_line(monkeypatch):
     result = run_cli("sim", "--viewer")
     assert result.returncode == 2 and "no display" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_killing_a_node_of_the_real_stack_stops_it_and_leaves_a_readable_recording(tmp_path):
+    import os
+    import signal
+    import time
+
+    from lta_bringup.bag import read_contents
+
+    record = tmp_path / "run.mcap"
+    run = subprocess.Popen([sys.executable, "-m", "lta_bringup.run", "sim", "--mode", "realtime",
+                            "--record", str(record), "--duration", "120"],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    lines: list[str] = []
+    for line in run.stdout:
+        lines.append(line)
+        if "all 7 nodes ready" in line:
+            break
+    time.sleep(3.0)  # let it walk a little
+    policy_pid = int(subprocess.run(["pgrep", "-P", str(run.pid), "-f", "lta_policies.locomotion_node"],
+                                    capture_output=True, text=True).stdout.split()[0])
+    os.kill(policy_pid, signal.SIGKILL)
+    out = "".join(lines) + run.communicate(timeout=60)[0]
+    assert run.returncode == 1
+    assert "node 'policy' exited with code -9" in out
+    contents = read_contents(record)
+    assert contents.topics["/lta/sim/ground_truth"].count > 100  # the MCAP stays readable

@@ -34,6 +34,7 @@ class GaitSelectorNode(Node):
         # ahead), unless another node publishes /cmd_vel: then its latest Twist drives the robot.
         self.wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
         self.held: RobotState | None = None
+        self.reported_timeout = False
         self.fixed: int | None = None
         if selector.startswith("fixed:"):
             try:
@@ -100,6 +101,10 @@ class GaitSelectorNode(Node):
             if self.gate.answer is not None:
                 self.pub.publish(self.gate.answer)
             return
+        timed_out = self.command.twist_timed_out()
+        if timed_out and not self.reported_timeout:
+            self.get_logger().warning(f"no /cmd_vel for {self.command.TWIST_TIMEOUT_S:g} s: commanding zero velocity")
+        self.reported_timeout = timed_out
         v_cmd, scripted = self.command.at(msg.header.stamp)
         gait, source = self.choose(v_cmd, scripted)
         if gait != self.last:

@@ -87,3 +87,33 @@ def test_policy_answers_each_tick_once_both_inputs_arrived_in_either_order():
         pub_ref.publish(ref)  # a re-offered tick is answered again, with the same command
         spin_until(executor, lambda: len(commands) > 4)
         assert list(commands[4].position) == list(commands[3].position)
+
+
+def test_selector_rejects_bad_commands_and_times_out_to_zero(monkeypatch):
+    from lta_sim.conversions import VelocityCommand
+
+    monkeypatch.setattr(VelocityCommand, "TWIST_TIMEOUT_S", 0.2)
+    with in_process(GaitSelectorNode) as (executor, probe, selector):
+        got: list[GaitCommand] = []
+        probe.create_subscription(GaitCommand, "/lta/gait_command", got.append, RELIABLE)
+        pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
+        pub_cmd = probe.create_publisher(Twist, "/cmd_vel", RELIABLE)
+        pub_override = probe.create_publisher(GaitCommand, "/lta/gait_override", RELIABLE)
+        wait_for_subscribers(executor, pub_state, pub_cmd, pub_override)
+        cmd = Twist()
+        cmd.linear.x = 0.5
+        pub_cmd.publish(cmd)
+        bad = Twist()
+        bad.linear.x = float("nan")
+        pub_cmd.publish(bad)                       # rejected: 0.5 holds
+        pub_override.publish(GaitCommand(gait=42))  # rejected: no override
+        spin_for(executor, 10)
+        pub_state.publish(state_at(0))
+        spin_until(executor, lambda: len(got) > 0)
+        assert got[0].gait == TROT and list(got[0].velocity_command) == [0.5, 0.0, 0.0]
+        import time
+
+        time.sleep(0.3)                            # no /cmd_vel for longer than the timeout
+        pub_state.publish(state_at(1))
+        spin_until(executor, lambda: len(got) > 1)
+        assert got[1].gait == STAND and list(got[1].velocity_command) == [0.0, 0.0, 0.0]

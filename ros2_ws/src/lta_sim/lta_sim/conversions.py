@@ -7,6 +7,7 @@ message, or a message to a batch of one.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -177,8 +178,12 @@ class VelocityCommand:
     QOS_DEPTH = 200
     NO_GAIT = 255  # GaitCommand.AUTO: the script leaves the gait to the selector
 
+    # As ROS velocity controllers do: a Twist older than this no longer drives the robot.
+    TWIST_TIMEOUT_S = 0.5
+
     def __init__(self, keep: int = 400) -> None:
         self.latest = np.zeros(3)
+        self.latest_wall: float | None = None
         self.scripted: dict[int, tuple[np.ndarray, int]] = {}
         self.keep = keep
 
@@ -191,8 +196,12 @@ class VelocityCommand:
         v = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=float)
         if not np.all(np.isfinite(v)):
             return False
-        self.latest = v
+        self.latest, self.latest_wall = v, time.monotonic()
         return True
+
+    def twist_timed_out(self) -> bool:
+        """A Twist came, then none for TWIST_TIMEOUT_S: the latest one no longer holds."""
+        return self.latest_wall is not None and time.monotonic() - self.latest_wall > self.TWIST_TIMEOUT_S
 
     def on_script(self, msg) -> bool:
         """Take a ScriptCommand; False when its command holds NaN or inf."""
@@ -208,5 +217,9 @@ class VelocityCommand:
         return self.key(stamp_msg) in self.scripted
 
     def at(self, stamp_msg: Time) -> tuple[np.ndarray, int]:
-        """(v_cmd, scripted gait or NO_GAIT) for the tick ``stamp_msg``."""
-        return self.scripted.get(self.key(stamp_msg), (self.latest, self.NO_GAIT))
+        """(v_cmd, scripted gait or NO_GAIT) for the tick ``stamp_msg``; zero after a Twist timeout."""
+        return self.scripted.get(self.key(stamp_msg), (self.current(), self.NO_GAIT))
+
+    def current(self) -> np.ndarray:
+        """The latest Twist's command, or zero once it has timed out."""
+        return np.zeros(3) if self.twist_timed_out() else self.latest
