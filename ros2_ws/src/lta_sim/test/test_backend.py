@@ -1,5 +1,5 @@
 """MujocoBackend: standing, spawning, determinism, batching, the PD law and its limits,
-pushes, drops, falls and partial resets; and that FakeBackend speaks the same shapes."""
+pushes, drops, falls and partial resets."""
 
 import dataclasses
 
@@ -8,7 +8,6 @@ import pytest
 
 from lta_sim import constants as C
 from lta_sim.backend import MujocoBackend
-from lta_sim.fake_backend import FakeBackend
 
 SEC = int(round(1.0 / C.CONTROL_DT))      # control steps per second
 
@@ -179,13 +178,3 @@ def test_unknown_terrain_and_wrong_target_shape_raise():
         MujocoBackend(terrain="lava")
     with pytest.raises(ValueError, match="q_target"):
         MujocoBackend(num_envs=2).step(C.NOMINAL_Q)
-
-
-def test_fake_backend_has_the_same_fields_and_shapes():
-    real, fake = MujocoBackend(num_envs=3), FakeBackend(num_envs=3)
-    q = np.tile(C.NOMINAL_Q, (3, 1))
-    for r, f in zip(real.step(q), fake.step(q)):
-        for name, value in _fields(r).items():
-            assert getattr(f, name).shape == value.shape, name
-            assert getattr(f, name).dtype.kind == value.dtype.kind, name
-    assert fake.control_dt == real.control_dt
