@@ -72,17 +72,18 @@ class GaitSchedulerNode(Node):
                                       throttle_duration_sec=1.0)
 
     def on_gait(self, msg: GaitCommand) -> None:
-        if msg.gait == GaitCommand.AUTO:
-            return  # AUTO releases an override at the gait selector; the scheduler keeps its gait
-        if msg.gait >= NUM_GAITS:
+        gait = int(msg.gait)
+        if gait == GaitCommand.AUTO:
+            gait = self.gait_request  # AUTO releases an override at the selector: keep the gait
+        elif gait >= NUM_GAITS:
             self.get_logger().warning(
-                f"rejected unknown gait id {msg.gait} (valid 0..{NUM_GAITS - 1} or AUTO); "
+                f"rejected unknown gait id {gait} (valid 0..{NUM_GAITS - 1} or AUTO); "
                 f"keeping {NAMES[self.gait_request]}")
-            return
-        if self.wait_for_gait:
-            self.join(msg.header.stamp, "gait", msg)
+            gait = self.gait_request
+        if self.wait_for_gait:  # the tick still completes, with the gait kept
+            self.join(msg.header.stamp, "gait", (gait, np.asarray(msg.velocity_command, dtype=float)))
         else:
-            self.gait_request = int(msg.gait)
+            self.gait_request = gait
 
     def on_state(self, msg: RobotState) -> None:
         if self.wait_for_gait:
@@ -97,8 +98,8 @@ class GaitSchedulerNode(Node):
             return
         tick = self.ticks.add(stamp, part, msg)
         if tick is not None:
-            self.gait_request = int(tick["gait"].gait)
-            self.tick(tick["state"], np.asarray(tick["gait"].velocity_command, dtype=float))
+            self.gait_request, v_cmd = tick["gait"]
+            self.tick(tick["state"], v_cmd)
 
     def tick(self, msg: RobotState, v_cmd: np.ndarray | None = None) -> None:
         """One scheduler tick; ``v_cmd`` is the selector's (joined mode), else the latest /cmd_vel."""
