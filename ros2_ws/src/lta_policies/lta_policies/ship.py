@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         "evaluation_command": f"python -m lta_policies.evaluate locomotion --policy {weights.name} --protocol gaits "
                               f"--variant {env_cfg['variant']} --robots-per-gait {args.robots_per_gait} "
                               f"--seconds {args.seconds:g} --seed 123",
-        "evaluation": result,
+        "evaluation": {**result, "actor": weights.name},
     }
     (args.out_dir / f"{args.name}.json").write_text(json.dumps(record, indent=2))
     print(f"[ship] {weights} ({weights.stat().st_size / 1e6:.2f} MB) and {args.name}.json written")
