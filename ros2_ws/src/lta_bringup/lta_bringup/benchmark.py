@@ -44,7 +44,8 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=60.0, help="real-time run length (default: 60)")
     parser.add_argument("--lockstep-seconds", type=float, default=20.0, help="lockstep run length (default: 20)")
-    parser.add_argument("--executors", default="single,events", help="LTA_EXECUTOR values to compare")
+    parser.add_argument("--executors", default="events,single",
+                        help="LTA_EXECUTOR values to compare; the first also runs the real-time case")
     args = parser.parse_args(argv)
     executors = [e.strip() for e in args.executors.split(",") if e.strip()]
 

@@ -52,12 +52,13 @@ def apply_discovery_defaults() -> None:
         os.environ.setdefault(key, value)
 
 
-EXECUTORS = ("single", "events")
+EXECUTORS = ("events", "single")
 
 
 def make_executor():
-    """rclpy's executor named by LTA_EXECUTOR: "single" (default) or "events" (EventsExecutor)."""
-    name = os.environ.get("LTA_EXECUTOR", "single")
+    """rclpy's executor named by LTA_EXECUTOR: "events" (EventsExecutor, the default: the faster
+    here, see docs/design.md) or "single" (SingleThreadedExecutor)."""
+    name = os.environ.get("LTA_EXECUTOR", "events")
     if name == "events":
         from rclpy.experimental import EventsExecutor
 
