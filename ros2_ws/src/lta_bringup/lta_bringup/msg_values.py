@@ -63,9 +63,18 @@ def filled(cls, rng: random.Random):
 
 
 def as_plain(msg):
-    """Nested plain Python values of a message, for equality checks."""
+    """Nested plain Python values of a message, for equality checks: an rclpy message, or one
+    decoded from an MCAP by mcap_ros2 (slots) or rosbags (a dataclass)."""
     if hasattr(msg, "get_fields_and_field_types"):
-        return {name: as_plain(getattr(msg, name)) for name in msg.get_fields_and_field_types()}
+        names = msg.get_fields_and_field_types()
+    elif hasattr(msg, "__dataclass_fields__"):
+        names = [n for n in msg.__dataclass_fields__ if n != "__msgtype__"]
+    elif hasattr(msg, "__slots__") and not isinstance(msg, (str, bytes)):
+        names = [n for n in msg.__slots__ if not n.startswith("_")]
+    else:
+        names = None
+    if names is not None:
+        return {name: as_plain(getattr(msg, name)) for name in names}
     if isinstance(msg, (np.ndarray, array.array)):
         return msg.tolist()
     if isinstance(msg, (list, tuple)):

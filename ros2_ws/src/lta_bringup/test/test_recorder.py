@@ -88,7 +88,7 @@ def test_recording_decodes_to_the_published_messages(tmp_path, ros_node):
     for topic in TYPES:
         assert len(decoded[topic]) == COUNT
         for got, want in zip(decoded[topic], sent[topic]):
-            assert _plain_decoded(got) == want, topic
+            assert as_plain(got) == want, topic
 
     from rosbags.highlevel import AnyReader
 
@@ -100,7 +100,7 @@ def test_recording_decodes_to_the_published_messages(tmp_path, ros_node):
     for topic in TYPES:
         assert len(by_topic[topic]) == COUNT
         for got, want in zip(by_topic[topic], sent[topic]):
-            assert _plain_decoded(got) == want, topic
+            assert as_plain(got) == want, topic
 
     assert read_contents(path).message_count == COUNT * len(TYPES)
 
@@ -115,17 +115,3 @@ def test_a_killed_recorder_leaves_its_flushed_chunks_readable(tmp_path, ros_node
     contents = read_contents(path)
     assert contents.truncated is not None  # no footer: the crash is detected, not fatal
     assert contents.message_count == 100 * len(TYPES)
-
-
-def _plain_decoded(msg):
-    """Decoded messages (mcap_ros2 objects or rosbags dataclasses) as nested plain values."""
-    import numpy as np
-
-    if hasattr(msg, "__slots__") and not isinstance(msg, (str, bytes)) or hasattr(msg, "__dataclass_fields__"):
-        names = getattr(msg, "__dataclass_fields__", None) or msg.__slots__
-        return {n: _plain_decoded(getattr(msg, n)) for n in names if not n.startswith("_") and n != "__msgtype__"}
-    if isinstance(msg, np.ndarray):
-        return msg.tolist()
-    if isinstance(msg, (list, tuple)):
-        return [_plain_decoded(v) for v in msg]
-    return msg

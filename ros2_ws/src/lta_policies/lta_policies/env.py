@@ -128,7 +128,6 @@ class LocomotionEnv:
             self.commands = ScriptedCommands(n, list(cfg.script))
         else:
             self.commands = RandomCommands(n, self.dt, self.rng, cfg.commands, cfg.held_gaits)
-        self.v_cmd, self.gait = self.commands.v_cmd, self.commands.gait
         self.time = np.zeros(n)
         self.kp = np.full(n, C.KP)
         self.kd = np.full(n, C.KD)
@@ -138,6 +137,9 @@ class LocomotionEnv:
         self.episode_sums: dict[str, np.ndarray] = defaultdict(lambda: np.zeros(n))
         self.timing: dict[str, float] = defaultdict(float)
         self._reset(np.arange(n))
+        self.state = self._estimate()
+        self.reference = self._schedule()
+        self.observations = self._observe()
 
     # --- VecEnv ---------------------------------------------------------------------------------
     def get_observations(self) -> TensorDict:
@@ -192,13 +194,9 @@ class LocomotionEnv:
         self.time[ids] = 0.0
         self.episode_length_buf[ids] = 0
         self.commands.reset(ids)
-        self.v_cmd, self.gait = self.commands.update(self.time)
+        self._update_commands()
         self.action[ids] = self.last_action[ids] = 0.0
         self.q_dot_history[:, ids] = 0.0
-        if not hasattr(self, "state"):
-            self.state = self._estimate()
-            self.reference = self._schedule()
-            self.observations = self._observe()
 
     def _update_commands(self) -> None:
         self.v_cmd, self.gait = self.commands.update(self.time)

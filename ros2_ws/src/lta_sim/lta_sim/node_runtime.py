@@ -70,7 +70,7 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
-def run_node(make_node: Callable[[], "rclpy.node.Node"], args: list[str] | None = None) -> int:
+def run_node(make_node: Callable[[], object], args: list[str] | None = None) -> int:
     """rclpy.init, build the node, announce readiness, spin until SIGINT / SIGTERM.
 
     The signals only set a flag: the node then keeps spinning for its ``drain_seconds`` (the
