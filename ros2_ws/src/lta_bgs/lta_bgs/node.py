@@ -40,8 +40,8 @@ def reference_msg(out, stamp) -> GaitReference:
 
 
 class GaitSchedulerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("lta_bgs")
+    def __init__(self, **node_options) -> None:
+        super().__init__("lta_bgs", **node_options)
         control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
         defaults = BGSParams()
         max_command = self.declare_parameter("max_command", list(defaults.max_command)).value

@@ -1,12 +1,13 @@
 """Real-time performance of the whole stack on this machine.
 
-    python -m lta_bringup.benchmark [--seconds 60] [--lockstep-seconds 20] [--executors single,events]
+    python -m lta_bringup.benchmark [--seconds 60] [--lockstep-seconds 20]
+        [--layouts single,per-node,control] [--executors events,single]
 
-Runs ``python -m lta_bringup.run sim`` (the demo script, recorder on) in real-time mode and
-prints missed control ticks, sensor-to-command latency p50 / p99 and each node's CPU share; then
-in lockstep with no speed cap and prints the real-time factor. Each executor named (LTA_EXECUTOR)
-is measured in lockstep; the real-time run uses the first. Targets (issue "whole stack"): 0 missed
-ticks, p99 <= 3 ms, lockstep >= 3x real time.
+Runs ``python -m lta_bringup.run sim`` (the demo script) for each process layout: in lockstep with
+no speed cap (prints the real-time factor), then in real-time mode with the recorder (prints
+missed control ticks, sensor-to-command latency p50 / p99 and each process's CPU share). The
+executors (LTA_EXECUTOR) are compared in lockstep on the first layout. Targets (issue "whole
+stack"): 0 missed ticks, p99 <= 3 ms, lockstep >= 3x real time.
 """
 
 from __future__ import annotations
@@ -17,6 +18,10 @@ import re
 import subprocess
 import sys
 import tempfile
+
+from lta_bringup.run import DEFAULT_LAYOUT, PROCESS_LAYOUTS
+
+LAYOUTS = [DEFAULT_LAYOUT, *(layout for layout in PROCESS_LAYOUTS if layout != DEFAULT_LAYOUT)]
 
 TICKS = re.compile(r"tick stats: (\d+) ticks, (\d+) missed, real-time factor ([\d.]+)"
                    r"(?:, sensor-to-command latency p50 ([\d.]+) ms, p99 ([\d.]+) ms)?")
@@ -39,39 +44,58 @@ def run_stack(args: list[str], executor: str, timeout_s: float) -> tuple[dict | 
     return stats, cpu, out
 
 
+def describe(stats: dict) -> str:
+    latency = (f"p50 {stats['p50_ms']:.2f} ms, p99 {stats['p99_ms']:.2f} ms" if stats["p50_ms"] is not None
+               else "no answered tick")
+    return f"{stats['ticks']} ticks, sensor-to-command latency {latency}"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m lta_bringup.benchmark", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=60.0, help="real-time run length (default: 60)")
     parser.add_argument("--lockstep-seconds", type=float, default=20.0, help="lockstep run length (default: 20)")
+    parser.add_argument("--layouts", default=",".join(LAYOUTS),
+                        help="process layouts (run --processes) to measure, each in lockstep and real time "
+                             f"(default: {','.join(LAYOUTS)})")
     parser.add_argument("--executors", default="events,single",
-                        help="LTA_EXECUTOR values to compare; the first also runs the real-time case")
+                        help="LTA_EXECUTOR values to compare in lockstep on the first layout; the first is "
+                             "used everywhere else (default: events,single)")
     args = parser.parse_args(argv)
+    layouts = [x.strip() for x in args.layouts.split(",") if x.strip()]
     executors = [e.strip() for e in args.executors.split(",") if e.strip()]
+    unknown = [x for x in layouts if x not in PROCESS_LAYOUTS]
+    if unknown or not layouts or not executors:
+        parser.error(f"--layouts: unknown {unknown}; valid: {', '.join(PROCESS_LAYOUTS)}" if unknown
+                     else "--layouts and --executors must each name at least one")
 
-    for executor in executors:
-        stats, cpu, out = run_stack(["--speed", "0", "--no-record", "--duration", f"{args.lockstep_seconds:g}"],
-                                    executor, args.lockstep_seconds + 90)
+    failed = False
+    cases = [(layout, executors[0]) for layout in layouts] + [(layouts[0], e) for e in executors[1:]]
+    for layout, executor in cases:
+        stats, cpu, out = run_stack(["--processes", layout, "--speed", "0", "--no-record",
+                                     "--duration", f"{args.lockstep_seconds:g}"], executor, args.lockstep_seconds + 90)
+        name = f"lockstep, {layout} processes, {executor} executor"
         if stats is None:
-            print(f"lockstep, {executor} executor: no tick statistics (the bridge did not stop cleanly)")
+            print(f"{name}: no tick statistics (the bridge did not stop cleanly)", flush=True)
+            failed = True
             continue
-        print(f"lockstep, {executor} executor: real-time factor {stats['rtf']:.2f} "
-              f"({stats['ticks']} ticks), latency p50 {stats['p50_ms']:.2f} ms, p99 {stats['p99_ms']:.2f} ms; {cpu}")
+        print(f"{name}: real-time factor {stats['rtf']:.2f}, {describe(stats)}; {cpu}", flush=True)
 
-    with tempfile.TemporaryDirectory() as tmp:
-        stats, cpu, out = run_stack(["--mode", "realtime", "--duration", f"{args.seconds:g}",
-                                     "--record", os.path.join(tmp, "bench.mcap")], executors[0], args.seconds + 90)
-    if stats is None:
-        print(out[-2000:])
-        print("real time: no tick statistics (the bridge did not stop cleanly)")
-        return 1
-    trips = out.count("damping mode") - out.count("leaving damping mode")
-    latency = (f"p50 {stats['p50_ms']:.2f} ms, p99 {stats['p99_ms']:.2f} ms" if stats["p50_ms"] is not None
-               else "no answered tick")
-    print(f"real time, {executors[0]} executor, {args.seconds:g} s with the recorder: {stats['ticks']} ticks, "
-          f"{stats['missed']} missed ({100 * stats['missed'] / max(stats['ticks'], 1):.1f} %), "
-          f"watchdog trips {trips}, sensor-to-command latency {latency}; {cpu}")
-    return 0
+    for layout in layouts:
+        with tempfile.TemporaryDirectory() as tmp:
+            stats, cpu, out = run_stack(["--processes", layout, "--mode", "realtime", "--duration", f"{args.seconds:g}",
+                                         "--record", os.path.join(tmp, "bench.mcap")], executors[0], args.seconds + 90)
+        name = f"real time, {layout} processes, {executors[0]} executor, {args.seconds:g} s with the recorder"
+        if stats is None:
+            print(out[-2000:])
+            print(f"{name}: no tick statistics (the bridge did not stop cleanly)", flush=True)
+            failed = True
+            continue
+        trips = out.count("damping mode") - out.count("leaving damping mode")
+        print(f"{name}: {stats['missed']} of {stats['ticks']} ticks missed "
+              f"({100 * stats['missed'] / max(stats['ticks'], 1):.1f} %), watchdog trips {trips}, "
+              f"{describe(stats)}; {cpu}", flush=True)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

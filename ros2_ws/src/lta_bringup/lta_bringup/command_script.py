@@ -34,8 +34,8 @@ def twist(step) -> Twist:
 
 
 class CommandScriptNode(Node):
-    def __init__(self) -> None:
-        super().__init__("lta_command_script")
+    def __init__(self, **node_options) -> None:
+        super().__init__("lta_command_script", **node_options)
         path = Path(self.declare_parameter("script", str(DEMO)).value)
         control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
         if control_rate <= 0:

@@ -22,11 +22,13 @@ STOP_GRACE_S = 10.0
 
 @dataclass
 class NodeProcess:
-    """One node to run: its name in logs, the command, and whether it is stopped last."""
+    """One node process to run: its name in logs, the command, whether it is stopped last, and
+    the nodes it hosts when more than one (their log lines then name the node)."""
 
     name: str
     command: list[str]
     stop_last: bool = False  # e.g. the recorder, so it hears the others' last messages
+    nodes: list[str] = field(default_factory=list)
     process: subprocess.Popen | None = None
     ready: threading.Event = field(default_factory=threading.Event)
 
@@ -66,9 +68,12 @@ class Orchestrator:
         for node in self.nodes:
             # A session of its own: a terminal's Ctrl-C reaches only us, and we stop the
             # nodes in order.
+            own_env = dict(env)
+            if len(node.nodes) > 1:
+                own_env["RCUTILS_CONSOLE_OUTPUT_FORMAT"] = "[{severity}] [{name}] {message}"
             node.process = subprocess.Popen(
                 node.command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                env=env, start_new_session=True, bufsize=1,
+                env=own_env, start_new_session=True, bufsize=1,
             )
             threading.Thread(target=self._relay, args=(node,), daemon=True).start()
 
@@ -135,7 +140,8 @@ class Orchestrator:
         try:
             self.start()
             self.wait_ready()
-            self.log("run", f"all {len(self.nodes)} nodes ready: {', '.join(n.name for n in self.nodes)}")
+            hosted = lambda n: f"{n.name} ({', '.join(n.nodes)})" if len(n.nodes) > 1 else n.name  # noqa: E731
+            self.log("run", f"all {len(self.nodes)} processes ready: {', '.join(hosted(n) for n in self.nodes)}")
             started = time.monotonic()
             try:
                 self.supervise(duration_s)

@@ -62,8 +62,8 @@ def subscription_qos(profiles) -> QoSProfile:
 
 
 class Recorder(Node):
-    def __init__(self) -> None:
-        super().__init__("lta_recorder")
+    def __init__(self, **node_options) -> None:
+        super().__init__("lta_recorder", **node_options)
         path = self.declare_parameter("path", "recordings/lta.mcap").value
         self.prefixes = tuple(self.declare_parameter("topic_prefixes", list(DEFAULT_TOPIC_PREFIXES)).value)
         self.extra_topics = set(self.declare_parameter("topics", list(DEFAULT_TOPICS)).value)

@@ -1,13 +1,14 @@
 """Run the LTA stack: ``python -m lta_bringup.run sim [options]``.
 
-Starts every node of the stack as its own process, waits until each reports ready, prefixes
-each node's log lines with its name, records every topic to MCAP, and stops everything on
+Starts the nodes of the stack (each in its own process, or some sharing one: --processes),
+waits until each process reports ready, prefixes each log line with its process's name, records every topic to MCAP, and stops everything on
 Ctrl-C, at --duration, or as soon as any node dies (then it exits non-zero naming the node).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import signal
 import sys
 import time
@@ -25,24 +26,44 @@ MODES = ("lockstep", "realtime")
 
 @dataclass(frozen=True)
 class NodeSpec:
-    """A node of the registry: the module whose main() runs it and how to build its parameters."""
+    """A node of the registry: the module whose main() runs it, its class, and its role."""
 
     module: str
+    node_class: str
     help: str
     stop_last: bool = False
 
+    @property
+    def factory(self) -> str:
+        return f"{self.module}:{self.node_class}"
 
-# The stack, in start order. Later issues add the estimator, scheduler and policies here.
+
+# The stack, in start order.
 REGISTRY: dict[str, NodeSpec] = {
-    "bridge": NodeSpec("lta_sim.bridge_node", "MuJoCo A1 simulation: sensors out, joint commands in"),
-    "estimator": NodeSpec("lta_estimator.node", "state estimator: SensorState -> RobotState"),
-    "bgs": NodeSpec("lta_bgs.node", "bio-inspired gait scheduler: RobotState, /cmd_vel, gait -> GaitReference"),
-    "selector": NodeSpec("lta_policies.gait_selector_node", "gait selection (π_G's home): froude or fixed rule, override"),
-    "policy": NodeSpec("lta_policies.locomotion_node", "locomotion policy π_L: GaitReference + RobotState -> JointCommand"),
-    "script": NodeSpec("lta_bringup.command_script", "plays a command script (/cmd_vel, gait overrides) on sim time"),
-    "recorder": NodeSpec("lta_bringup.recorder", "MCAP recorder of every /lta topic, /cmd_vel and /clock",
+    "bridge": NodeSpec("lta_sim.bridge_node", "BridgeNode", "MuJoCo A1 simulation: sensors out, joint commands in"),
+    "estimator": NodeSpec("lta_estimator.node", "EstimatorNode", "state estimator: SensorState -> RobotState"),
+    "bgs": NodeSpec("lta_bgs.node", "GaitSchedulerNode",
+                    "bio-inspired gait scheduler: RobotState, /cmd_vel, gait -> GaitReference"),
+    "selector": NodeSpec("lta_policies.gait_selector_node", "GaitSelectorNode",
+                         "gait selection (π_G's home): froude or fixed rule, override"),
+    "policy": NodeSpec("lta_policies.locomotion_node", "LocomotionPolicyNode",
+                       "locomotion policy π_L: GaitReference + RobotState -> JointCommand"),
+    "script": NodeSpec("lta_bringup.command_script", "CommandScriptNode",
+                       "plays a command script (/cmd_vel, gait overrides) on sim time"),
+    "recorder": NodeSpec("lta_bringup.recorder", "Recorder", "MCAP recorder of every /lta topic, /cmd_vel and /clock",
                          stop_last=True),
 }
+
+# How the nodes share processes (--processes): process name -> its nodes; nodes a layout does not
+# name run alone. All nodes stay separate rclpy nodes on their topics; only the process is shared.
+# Why the default: docs/design.md, "Process layout".
+PROCESS_LAYOUTS: dict[str, dict[str, list[str]]] = {
+    "per-node": {},
+    # The serial chain of one tick together; the simulator (hardware's stand-in) apart.
+    "control": {"control": ["estimator", "bgs", "selector", "policy"]},
+    "single": {"stack": [name for name, spec in REGISTRY.items() if not spec.stop_last]},
+}
+DEFAULT_LAYOUT = "single"
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -75,6 +96,10 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--no-record", action="store_true", help="do not start the recorder")
     parser.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="ROS log level of every node")
     parser.add_argument("--nodes", metavar="A,B", help="run only these nodes of the registry (comma-separated)")
+    parser.add_argument("--processes", choices=PROCESS_LAYOUTS, default=DEFAULT_LAYOUT,
+                        help="per-node: every node its own process; control: estimator, scheduler, selector "
+                             "and π_L share one; single: all but the recorder share one, 'stack' "
+                             f"(default: {DEFAULT_LAYOUT})")
     stack = parser.add_argument_group("stack")
     stack.add_argument("--script", type=Path, metavar="FILE",
                        help="command script to play (YAML or CSV; default: the built-in demo, "
@@ -158,11 +183,30 @@ def ros_param(value: object) -> str:
     return str(value)
 
 
-def node_command(name: str, args: argparse.Namespace, record: Path | None, names: list[str]) -> list[str]:
-    command = [sys.executable, "-m", REGISTRY[name].module, "--ros-args", "--log-level", args.log_level]
+def node_ros_args(name: str, args: argparse.Namespace, record: Path | None, names: list[str]) -> list[str]:
+    out = []
     for key, value in node_parameters(name, args, record, names).items():
-        command += ["-p", f"{key}:={ros_param(value)}"]
-    return command
+        out += ["-p", f"{key}:={ros_param(value)}"]
+    return out
+
+
+def process_groups(layout: str, names: list[str]) -> dict[str, list[str]]:
+    """The selected nodes split into processes (name -> nodes), in start order."""
+    groups = {process: [n for n in nodes if n in names] for process, nodes in PROCESS_LAYOUTS[layout].items()}
+    out: dict[str, list[str]] = {}
+    for name in names:
+        process = next((p for p, nodes in groups.items() if name in nodes), name)
+        out.setdefault(process, groups.get(process, [name]))
+    return out
+
+
+def process_command(group: list[str], args: argparse.Namespace, record: Path | None, names: list[str]) -> list[str]:
+    log = ["--ros-args", "--log-level", args.log_level]
+    if len(group) == 1:
+        name = group[0]
+        return [sys.executable, "-m", REGISTRY[name].module, *log, *node_ros_args(name, args, record, names)]
+    specs = [{"factory": REGISTRY[n].factory, "ros_args": node_ros_args(n, args, record, names)} for n in group]
+    return [sys.executable, "-m", "lta_bringup.node_group", json.dumps(specs), *log]
 
 
 def _interrupt(signum, frame) -> None:
@@ -186,7 +230,9 @@ def main(argv: list[str] | None = None) -> int:
     names = selected_nodes(args, parser)
     record = record_path(args, parser) if "recorder" in names else None
 
-    nodes = [NodeProcess(n, node_command(n, args, record, names), REGISTRY[n].stop_last) for n in names]
+    nodes = [NodeProcess(process, process_command(group, args, record, names),
+                         stop_last=any(REGISTRY[n].stop_last for n in group), nodes=group)
+             for process, group in process_groups(args.processes, names).items()]
     signal.signal(signal.SIGTERM, _interrupt)
     code = Orchestrator(nodes).run(args.duration)
     if record is not None:

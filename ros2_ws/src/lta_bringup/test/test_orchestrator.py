@@ -69,8 +69,25 @@ def test_cli_help_explains_every_option():
     assert result.returncode == 0
     for option in ("--duration", "--record", "--no-record", "--log-level", "--nodes", "--terrain",
                    "--seed", "--mode", "--control-rate", "--physics-rate", "--script", "--selector", "--policy",
-                   "--teleop", "--viewer"):
+                   "--teleop", "--viewer", "--processes"):
         assert option in result.stdout
+
+
+def test_process_layouts_keep_start_order_and_every_selected_node_once():
+    from lta_bringup.run import PROCESS_LAYOUTS, REGISTRY, process_groups
+
+    names = list(REGISTRY)
+    assert process_groups("per-node", names) == {n: [n] for n in names}
+    assert process_groups("control", names) == {
+        "bridge": ["bridge"], "control": ["estimator", "bgs", "selector", "policy"],
+        "script": ["script"], "recorder": ["recorder"]}
+    single = process_groups("single", names)
+    assert list(single) == ["stack", "recorder"] and single["stack"] == names[:-1]
+    # --nodes / --no-record / --teleop drop nodes from their group; empty groups vanish.
+    assert process_groups("control", ["bridge", "policy"]) == {"bridge": ["bridge"], "control": ["policy"]}
+    for layout in PROCESS_LAYOUTS:
+        hosted = [n for group in process_groups(layout, names).values() for n in group]
+        assert sorted(hosted) == sorted(names)
 
 
 def test_viewer_without_a_display_fails_with_one_clear_line(monkeypatch):
@@ -89,13 +106,14 @@ def test_killing_a_node_of_the_real_stack_stops_it_and_leaves_a_readable_recordi
     from lta_bringup.bag import read_contents
 
     record = tmp_path / "run.mcap"
+    # One process per node, so that one node can die alone.
     run = subprocess.Popen([sys.executable, "-m", "lta_bringup.run", "sim", "--mode", "realtime",
-                            "--record", str(record), "--duration", "120"],
+                            "--processes", "per-node", "--record", str(record), "--duration", "120"],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     lines: list[str] = []
     for line in run.stdout:
         lines.append(line)
-        if "all 7 nodes ready" in line:
+        if "all 7 processes ready" in line:
             break
     time.sleep(3.0)  # let it walk a little
     policy_pid = int(subprocess.run(["pgrep", "-P", str(run.pid), "-f", "lta_policies.locomotion_node"],

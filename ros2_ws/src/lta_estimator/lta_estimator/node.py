@@ -49,8 +49,8 @@ def estimated_state(msg: RobotState) -> EstimatedState:
 
 
 class EstimatorNode(Node):
-    def __init__(self) -> None:
-        super().__init__("lta_estimator")
+    def __init__(self, **node_options) -> None:
+        super().__init__("lta_estimator", **node_options)
         control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
         self.use_prior = bool(self.declare_parameter("use_contact_prior", False).value)
         if control_rate <= 0:

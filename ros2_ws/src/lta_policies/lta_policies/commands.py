@@ -40,7 +40,11 @@ class CommandConfig:
     yaw_rate_range: tuple[float, float] = (-1.0, 1.0)
     accel_time_range: tuple[float, float] = (0.0, 0.5)    # t_acc
     command_period_range: tuple[float, float] = (2.0, 5.0)
-    gait_period_range: tuple[float, float] = (1.0, 3.0)
+    # Down to 0.5 s: Figure 3a switches gait every 1 s, so training must see switches that fast.
+    gait_period_range: tuple[float, float] = (0.5, 2.0)
+    # Share of commands with v_x = 0 (turning or stepping in place); U(0, 1.5) alone almost never
+    # asks a stepping gait to stay put, and Figure 3a asks it in a fifth of its trials.
+    zero_speed_share: float = 0.15
 
 
 class RandomCommands:
@@ -82,7 +86,7 @@ class RandomCommands:
         if new_cmd.any():
             ids = np.flatnonzero(new_cmd)
             target = np.zeros((len(ids), 3))
-            target[:, 0] = rng.uniform(*cc.vx_range, len(ids))
+            target[:, 0] = rng.uniform(*cc.vx_range, len(ids)) * (rng.random(len(ids)) >= cc.zero_speed_share)
             target[:, 2] = rng.uniform(*cc.yaw_rate_range, len(ids))
             self.v_from[ids] = self.v_cmd[ids]
             self.v_to[ids] = target

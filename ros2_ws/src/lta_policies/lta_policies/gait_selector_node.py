@@ -26,8 +26,8 @@ RELIABLE = reliable_qos()
 
 
 class GaitSelectorNode(Node):
-    def __init__(self) -> None:
-        super().__init__("lta_gait_selector")
+    def __init__(self, **node_options) -> None:
+        super().__init__("lta_gait_selector", **node_options)
         selector = self.declare_parameter("selector", "froude").value
         self.run_froude = float(self.declare_parameter("run_froude", RUN_FROUDE).value)
         # With a command script in the stack, tick t waits for the script's command for t (sent

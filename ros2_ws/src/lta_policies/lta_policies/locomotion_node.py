@@ -29,8 +29,8 @@ VARIANTS = ("bio", "no_beta", "no_se")
 
 
 class LocomotionPolicyNode(Node):
-    def __init__(self) -> None:
-        super().__init__("lta_locomotion_policy")
+    def __init__(self, **node_options) -> None:
+        super().__init__("lta_locomotion_policy", **node_options)
         path = Path(self.declare_parameter("policy", str(SHIPPED_LOCOMOTION_POLICY)).value)
         self.variant = self.declare_parameter("variant", "bio").value
         if self.variant not in VARIANTS:

@@ -4,7 +4,7 @@
 
 Each term is computed as the paper writes it; the only additions are the inner scales of the
 sub-terms of r_eta (the paper gives none, and unscaled the squared jerk alone is ~1e10 per tick
-at 100 Hz under exploration), a fall penalty, and the sign of the orientation term of r_stab (see ``stability``). Both are
+at 100 Hz under exploration), a fall penalty, and the sign of the orientation term of r_stab (see ``stability``). All are
 recorded in docs/design.md. No function here changes any state.
 """
 
@@ -27,6 +27,10 @@ class RewardWeights:
     jerk_scale: float = 1e-10
     torque_scale: float = 1e-3
     action_rate_scale: float = 1.0
+    # Inner scale of r_vcmd's error (ours): psi(||e||^2) is flat to ~0.5 m/s (psi = 0.94 at
+    # 0.5), so unscaled a robot 0.4 m/s off its command earns 97 % of the reward. With 0.4 the
+    # kernel is 0.94 at 0.2 m/s, 0.69 at 0.3 and 0.24 at 0.4: the error is paid where it lies.
+    velocity_scale: float = 0.4
     # Ours: paid once on a fall. Early in training every term but r_vcmd is a penalty, so
     # without it ending an episode by falling would pay.
     fall_penalty: float = 20.0
@@ -39,9 +43,9 @@ def efficiency(jerk: np.ndarray, tau: np.ndarray, action: np.ndarray, last_actio
             + w.action_rate_scale * np.linalg.norm(action - last_action, axis=-1))
 
 
-def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray) -> np.ndarray:
-    """r_vcmd = psi(||v_B - v_cmd||^2), v = [v_x, v_y, omega_z] (eq. veltrackrew)."""
-    return psi(np.square(v_planar - v_cmd).sum(-1))
+def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """r_vcmd = psi(||v_B - v_cmd||^2 / scale^2), v = [v_x, v_y, omega_z] (eq. veltrackrew; scale ours)."""
+    return psi(np.square((v_planar - v_cmd) / scale).sum(-1))
 
 
 def gait_tracking(contact: np.ndarray, contact_ref: np.ndarray, feet: np.ndarray,

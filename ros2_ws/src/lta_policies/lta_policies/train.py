@@ -1,14 +1,15 @@
 """Train LTA's policies with rsl_rl's PPO.
 
     python -m lta_policies.train locomotion --variant {bio,no_beta,no_se} [--envs N]
-        [--threads N] [--device cpu|cuda] [--iterations K] [--resume RUN_DIR] [--seed S]
+        [--threads N] [--device cpu|cuda] [--iterations K] [--resume RUN_DIR | --init-from CKPT] [--seed S]
 
 Runs write to runs/<policy>_<variant>_<date>_<time>/: TensorBoard logs, checkpoints
 (model_<it>.pt, actor, critic, optimiser and observation normalisers) every --save-interval
 iterations, and at the end the deployment weights actor.pt (actor + normaliser, loadable with
 lta_policies.ppo_config.load_actor) with provenance.json (command, seed, commit, samples, time).
 rsl_rl prints per-iteration progress (steps/s, reward terms, ETA). --resume continues a run in
-its own directory from its newest checkpoint.
+its own directory from its newest checkpoint; --init-from starts a new run from a checkpoint's
+networks, normaliser and optimiser (fine-tuning after a change of reward or commands).
 """
 
 from __future__ import annotations
@@ -64,6 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations (default: 50)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the env and torch (default: 0)")
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue this run from its newest checkpoint")
+    parser.add_argument("--init-from", type=Path, metavar="CKPT",
+                        help="start a new run from this model_<it>.pt (fine-tune); its iteration count carries on")
     parser.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where new runs go (default: runs/)")
     return parser
 
@@ -75,7 +78,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--envs, --steps, --iterations and --threads must be >= 1")
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         parser.error("--device cuda asked for, but torch sees no CUDA device")
-    checkpoint = None
+    if args.resume and args.init_from:
+        parser.error("--resume and --init-from exclude each other")
+    if args.init_from and not args.init_from.is_file():
+        parser.error(f"--init-from: no such checkpoint {args.init_from}")
+    checkpoint = args.init_from
     if args.resume:
         checkpoint = latest_checkpoint(args.resume)
         if checkpoint is None:
@@ -97,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     install_std_floor(runner)
     start_iteration = 0
     if checkpoint is not None:
-        print(f"[train] resuming {run_dir} from {checkpoint.name}", flush=True)
+        print(f"[train] {'resuming' if args.resume else 'starting'} {run_dir} from {checkpoint}", flush=True)
         runner.load(str(checkpoint))
         start_iteration = runner.current_learning_iteration
     (run_dir / "config.json").write_text(json.dumps({"env": asdict(env_cfg), "runner": cfg}, indent=2, default=str))
@@ -106,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.envs * args.steps} samples per iteration, {args.iterations} iterations -> {run_dir}", flush=True)
     started = time.time()
     try:
-        runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=checkpoint is None)
+        runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=not args.resume)
     except KeyboardInterrupt:
         print(f"[train] interrupted at iteration {runner.current_learning_iteration}; saving", flush=True)
     wall = time.time() - started
@@ -121,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     previous["sessions"].append({
         "command": " ".join([Path(sys.executable).name, "-m", "lta_policies.train", *(argv or sys.argv[1:])]),
         "commit": git_commit(), "seed": args.seed, "start_iteration": start_iteration,
+        "init_from": str(args.init_from) if args.init_from else None,
         "end_iteration": runner.current_learning_iteration,
         "samples": args.envs * args.steps * iterations_done, "wall_time_s": round(wall, 1),
         "env_physics_share": round(physics_share, 3), "device": args.device, "threads": args.threads,

@@ -41,8 +41,8 @@ def tick_key(t: float) -> int:
 
 
 class BridgeNode(Node):
-    def __init__(self) -> None:
-        super().__init__("lta_bridge")
+    def __init__(self, **node_options) -> None:
+        super().__init__("lta_bridge", **node_options)
         self.terrain = self.declare_parameter("terrain", "flat").value
         self.seed = int(self.declare_parameter("seed", 0).value)
         self.mode = self.declare_parameter("mode", "lockstep").value

@@ -71,11 +71,16 @@ def make_executor():
 
 
 def run_node(make_node: Callable[[], object], args: list[str] | None = None) -> int:
-    """rclpy.init, build the node, announce readiness, spin until SIGINT / SIGTERM.
+    """One node in this process: ``run_nodes([make_node], args)``."""
+    return run_nodes([make_node], args)
 
-    The signals only set a flag: the node then keeps spinning for its ``drain_seconds`` (the
-    recorder uses this to write what is already queued), and ``close()`` runs before rclpy shuts
-    down, while the node can still publish and log.
+
+def run_nodes(factories: list[Callable[[], object]], args: list[str] | None = None) -> int:
+    """rclpy.init, build the nodes, announce readiness, spin them on one executor until SIGINT / SIGTERM.
+
+    The signals only set a flag: the nodes then keep spinning for the longest ``drain_seconds``
+    among them (the recorder uses this to write what is already queued), and each node's
+    ``close()`` runs before rclpy shuts down, while the node can still publish and log.
     """
     apply_discovery_defaults()
     import rclpy
@@ -85,23 +90,25 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None) -> 
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    node = None
+    nodes = []
     try:
         try:
             executor = make_executor()
-            node = make_node()
+            for make in factories:
+                nodes.append(make())
         except NodeConfigError as error:
             print(f"error: {error}", file=sys.stderr, flush=True)
             return 2
         print(READY_LINE, flush=True)
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-        drain_until = time.monotonic() + getattr(node, "drain_seconds", 0.0)
+        drain_until = time.monotonic() + max(getattr(node, "drain_seconds", 0.0) for node in nodes)
         while time.monotonic() < drain_until and rclpy.ok():
             executor.spin_once(timeout_sec=0.01)
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             close = getattr(node, "close", None)
             if close is not None:
                 close()
