@@ -82,3 +82,15 @@ def test_fig3a_protocol_writes_the_papers_columns(tmp_path):
         assert float(r["cmd_err"]) == pytest.approx(sum(errors))
         assert 0.0 <= float(r["cont_err"]) <= 100.0
     assert "| flat |" in markdown and "| h2 |" in markdown and "| bound |" in markdown
+
+
+def test_random_commands_ask_for_standing_still_and_switch_gaits_within_the_period():
+    from lta_policies.commands import CommandConfig, RandomCommands
+
+    cfg = CommandConfig()
+    commands = RandomCommands(4000, 0.01, np.random.default_rng(0), cfg)
+    commands.update(np.zeros(4000))
+    share = np.mean(commands.v_to[:, 0] == 0.0)  # the targets the commands ramp to
+    assert abs(share - cfg.zero_speed_share) < 0.03
+    gaps = commands.next_gait_time
+    assert gaps.min() >= cfg.gait_period_range[0] and gaps.max() <= cfg.gait_period_range[1]

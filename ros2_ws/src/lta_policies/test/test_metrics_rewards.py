@@ -49,6 +49,17 @@ def test_external_work_sums_energy_changes_over_the_gait_cycle():
     assert totals[3] == 0.0                               # a new cycle starts the sum afresh
 
 
+def test_velocity_kernel_scale_pays_the_error_where_it_lies():
+    w = rewards.RewardWeights()
+    cmd = np.zeros((4, 3))
+    off = np.array([[0.0, 0, 0], [0.2, 0, 0], [0.3, 0, 0], [0.4, 0, 0]])
+    paper = rewards.velocity_tracking(off, cmd)
+    ours = rewards.velocity_tracking(off, cmd, w.velocity_scale)
+    assert paper[3] > 0.97                     # the paper's kernel: 0.4 m/s off still earns 97 %
+    assert ours[0] == 1.0 and np.all(np.diff(ours) < 0)
+    assert ours[1] > 0.9 and ours[3] < 0.3     # scaled: near full at 0.2 m/s, a quarter at 0.4
+
+
 def test_reward_terms_are_zero_or_best_at_perfect_tracking():
     w = rewards.RewardWeights()
     n = 3
