@@ -124,13 +124,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=123, help="seed of commands and noise (default: 123)")
     parser.add_argument("--threads", type=int, default=2, help="MuJoCo threads (default: 2)")
     parser.add_argument("--json", type=Path, help="gaits: also write the figures to this JSON file")
+    parser.add_argument("--terrains", default="flat,h1,h2,h3",
+                        help="fig3a: the terrains to run, comma-separated (default: flat,h1,h2,h3)")
     args = parser.parse_args(argv)
     if not args.policy.is_file():
         parser.error(f"no such file: {args.policy}")
     if args.protocol == "fig3a":
-        from lta_policies.fig3a import run_protocol
+        from lta_policies.fig3a import TERRAINS, run_protocol
 
-        print(run_protocol(actor_from_file(args.policy), args.variant, args.out, args.seed, args.threads))
+        names = [t.strip() for t in args.terrains.split(",") if t.strip()]
+        unknown = [t for t in names if t not in TERRAINS]
+        if unknown or not names:
+            parser.error(f"--terrains: unknown {', '.join(unknown) or '(none given)'}; valid: {', '.join(TERRAINS)}")
+        terrains = tuple(TERRAINS.index(t) for t in names)
+        print(run_protocol(actor_from_file(args.policy), args.variant, args.out, args.seed, args.threads, terrains))
         print(f"[evaluate] wrote {args.out}/fig3a_{args.variant}.csv and .md")
         return 0
     result = evaluate(args.policy, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)

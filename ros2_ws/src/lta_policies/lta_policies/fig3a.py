@@ -54,12 +54,16 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
     contact_mismatch = np.zeros(n)
     ticks = np.zeros(n)
     failed = np.zeros(n, dtype=bool)
-    per_gait = {g: {"contact": 0.0, "velocity": 0.0, "ticks": 0} for g in MOVING_GAITS}
+    per_gait = {g: {"contact": 0.0, "velocity": 0.0, "ticks": 0, "falls": 0} for g in MOVING_GAITS}
     obs = env.get_observations()
     with torch.inference_mode():
         for _ in range(int(round(TRIAL_S / env.dt))):
+            commanded = env.gait.copy()  # a fallen robot is reset within the step: keep its gait
             obs, _, done, extras = env.step(actor(obs["policy"]))
-            failed |= done.numpy() & ~extras["time_outs"].numpy()
+            fell = done.numpy() & ~extras["time_outs"].numpy() & ~failed
+            failed |= fell
+            for g in MOVING_GAITS:
+                per_gait[g]["falls"] += int((fell & (commanded == g)).sum())
             live = (env.time >= WARMUP_S) & ~failed
             truth = env.truth
             actual = np.concatenate([truth.base_linear_velocity_body, truth.base_angular_velocity], axis=1)
@@ -116,14 +120,15 @@ def format_tables(rows: list[dict], gait_tables: dict, variant: str) -> str:
         cont = np.mean([r["cont_err"] for r in ok]) if ok else float("nan")
         lines.append(f"| {TERRAINS[k]} | {sum(r['failed'] for r in mine)} of {len(mine)} / {PAPER['falls'][k]} | "
                      f"{cmd:.3f} / {PAPER['cmd_err'][k]:.3f} | {cont:.1f} / {PAPER['cont_err'][k]:.1f} |")
-    lines += ["", "Per commanded gait (trials that did not fail; velocity error = |x| + |y| + |yaw| errors):", "",
-              "| gait | " + " | ".join(f"{TERRAINS[k]} contact % / vel err" for k in sorted(gait_tables)) + " |",
+    lines += ["", "Per commanded gait (contact and velocity error over the trials that did not fail, "
+              "velocity error = |x| + |y| + |yaw| errors; falls: trials that fell while this gait was commanded):", "",
+              "| gait | " + " | ".join(f"{TERRAINS[k]} contact % / vel err / falls" for k in sorted(gait_tables)) + " |",
               "|---|" + "---|" * len(gait_tables)]
     for g in MOVING_GAITS:
         cells = []
         for k in sorted(gait_tables):
             t = gait_tables[k][g]
             n = max(t["ticks"], 1)
-            cells.append(f"{100 * t['contact'] / n:.1f} / {t['velocity'] / n:.3f}")
+            cells.append(f"{100 * t['contact'] / n:.1f} / {t['velocity'] / n:.3f} / {t['falls']}")
         lines.append(f"| {NAMES[g]} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
