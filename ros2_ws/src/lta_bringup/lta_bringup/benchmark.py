@@ -3,10 +3,11 @@
     python -m lta_bringup.benchmark [--seconds 60] [--lockstep-seconds 20]
         [--layouts single,per-node,control] [--executors events,single]
 
-Runs ``python -m lta_bringup.run sim`` (the demo script) for each process layout: in lockstep with
-no speed cap (prints the real-time factor), then in real-time mode with the recorder (prints
-missed control ticks, sensor-to-command latency p50 / p99 and each process's CPU share). The
-executors (LTA_EXECUTOR) are compared in lockstep on the first layout. Targets (issue "whole
+First measures how late the machine wakes a bare 100 Hz sleep loop (the floor under every
+real-time figure). Then runs ``python -m lta_bringup.run sim`` (the demo script) for each process
+layout: in lockstep with no speed cap (prints the real-time factor), then in real-time mode with
+the recorder (prints missed control ticks, sensor-to-command latency p50 / p99 and each
+process's CPU share). The executors (LTA_EXECUTOR) are compared in lockstep on the first layout. Targets (issue "whole
 stack"): 0 missed ticks, p99 <= 3 ms, lockstep >= 3x real time.
 """
 
@@ -18,6 +19,9 @@ import re
 import subprocess
 import sys
 import tempfile
+import time
+
+import numpy as np
 
 from lta_bringup.run import DEFAULT_LAYOUT, PROCESS_LAYOUTS
 
@@ -44,6 +48,21 @@ def run_stack(args: list[str], executor: str, timeout_s: float) -> tuple[dict | 
     return stats, cpu, out
 
 
+def wake_up_jitter(seconds: float, period_s: float = 0.01) -> dict:
+    """How late this machine wakes a plain Python loop sleeping to a 100 Hz deadline: the floor
+    under any real-time figure of the stack (a node cannot answer a tick it is not woken for)."""
+    late = []
+    deadline = time.monotonic()
+    for _ in range(int(round(seconds / period_s))):
+        deadline += period_s
+        time.sleep(max(0.0, deadline - time.monotonic()))
+        late.append(time.monotonic() - deadline)
+    late_ms = np.array(late) * 1e3
+    p50, p99 = np.percentile(late_ms, [50, 99])
+    return {"p50_ms": p50, "p99_ms": p99, "max_ms": late_ms.max(),
+            "over_period": int((late_ms > period_s * 1e3).sum()), "wakeups": len(late_ms)}
+
+
 def describe(stats: dict) -> str:
     latency = (f"p50 {stats['p50_ms']:.2f} ms, p99 {stats['p99_ms']:.2f} ms" if stats["p50_ms"] is not None
                else "no answered tick")
@@ -55,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=60.0, help="real-time run length (default: 60)")
     parser.add_argument("--lockstep-seconds", type=float, default=20.0, help="lockstep run length (default: 20)")
+    parser.add_argument("--jitter-seconds", type=float, default=10.0,
+                        help="length of the machine's own wake-up jitter measurement (default: 10)")
     parser.add_argument("--layouts", default=",".join(LAYOUTS),
                         help="process layouts (run --processes) to measure, each in lockstep and real time "
                              f"(default: {','.join(LAYOUTS)})")
@@ -68,6 +89,11 @@ def main(argv: list[str] | None = None) -> int:
     if unknown or not layouts or not executors:
         parser.error(f"--layouts: unknown {unknown}; valid: {', '.join(PROCESS_LAYOUTS)}" if unknown
                      else "--layouts and --executors must each name at least one")
+
+    jitter = wake_up_jitter(args.jitter_seconds)
+    print(f"this machine, a sleep loop at 100 Hz for {args.jitter_seconds:g} s: wakes late by p50 "
+          f"{jitter['p50_ms']:.2f} ms, p99 {jitter['p99_ms']:.2f} ms, max {jitter['max_ms']:.1f} ms; "
+          f"{jitter['over_period']} of {jitter['wakeups']} wake-ups more than a period late", flush=True)
 
     failed = False
     cases = [(layout, executors[0]) for layout in layouts] + [(layouts[0], e) for e in executors[1:]]

@@ -6,6 +6,7 @@ starts the clock of the run; lta_sim holds this because every other package depe
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -99,6 +100,10 @@ def run_nodes(factories: list[Callable[[], object]], args: list[str] | None = No
         except NodeConfigError as error:
             print(f"error: {error}", file=sys.stderr, flush=True)
             return 2
+        # Everything built so far lives as long as the process: keep it out of the collector's
+        # sweeps, whose full passes over torch's and rclpy's objects stall a tick for tens of ms.
+        gc.collect()
+        gc.freeze()
         print(READY_LINE, flush=True)
         for node in nodes:
             executor.add_node(node)
