@@ -32,8 +32,9 @@ class RewardWeights:
     # kernel is 0.94 at 0.2 m/s, 0.69 at 0.3 and 0.24 at 0.4: the error is paid where it lies.
     velocity_scale: float = 0.4
     # Ours: paid once on a fall. Early in training every term but r_vcmd is a penalty, so
-    # without it ending an episode by falling would pay.
-    fall_penalty: float = 20.0
+    # without it ending an episode by falling would pay; at 20 the sharper velocity kernel
+    # bought speed with falls (Figure 3a flat: 15-29 falls), hence several episodes' return.
+    fall_penalty: float = 100.0
 
 
 def efficiency(jerk: np.ndarray, tau: np.ndarray, action: np.ndarray, last_action: np.ndarray,
