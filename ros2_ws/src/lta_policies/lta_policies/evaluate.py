@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         if unknown or not names:
             parser.error(f"--terrains: unknown {', '.join(unknown) or '(none given)'}; valid: {', '.join(TERRAINS)}")
         terrains = tuple(TERRAINS.index(t) for t in names)
-        print(run_protocol(actor_from_file(args.policy), args.variant, args.out, args.seed, args.threads, terrains))
+        print(run_protocol(actor_from_file(args.policy), args.variant, args.out, args.seed, args.threads, terrains)[0])
         print(f"[evaluate] wrote {args.out}/fig3a_{args.variant}.csv and .md")
         return 0
     result = evaluate(args.policy, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)

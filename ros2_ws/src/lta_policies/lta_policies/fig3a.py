@@ -91,8 +91,8 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
 
 
 def run_protocol(actor, variant: str, out_dir: Path, seed: int = 0, threads: int = 2,
-                 terrains: tuple[int, ...] = (0, 1, 2, 3), grid=(VX, YAW, REPEATS)) -> str:
-    """Run the study, write fig3a_<variant>.csv and .md into ``out_dir``; returns the markdown."""
+                 terrains: tuple[int, ...] = (0, 1, 2, 3), grid=(VX, YAW, REPEATS)) -> tuple[str, list[dict]]:
+    """Run the study, write fig3a_<variant>.csv and .md into ``out_dir``; returns the markdown and the rows."""
     out_dir.mkdir(parents=True, exist_ok=True)
     rows, gait_tables = [], {}
     for k in terrains:
@@ -106,20 +106,33 @@ def run_protocol(actor, variant: str, out_dir: Path, seed: int = 0, threads: int
         writer.writerows(rows)
     markdown = format_tables(rows, gait_tables, variant)
     (out_dir / f"fig3a_{variant}.md").write_text(markdown)
-    return markdown
+    return markdown, rows
+
+
+def summary(rows: list[dict]) -> dict[str, dict]:
+    """Per terrain: falls of the trials, and mean cmd_err and contact error [%] of those that did not fail."""
+    out = {}
+    for k in sorted({int(r["terr_freq"]) for r in rows}):
+        mine = [r for r in rows if int(r["terr_freq"]) == k]
+        ok = [r for r in mine if not r["failed"]]
+        out[TERRAINS[k]] = {
+            "falls": sum(r["failed"] for r in mine), "trials": len(mine),
+            "cmd_err": float(np.mean([r["cmd_err"] for r in ok])) if ok else float("nan"),
+            "contact_error_pct": float(np.mean([r["cont_err"] for r in ok])) if ok else float("nan"),
+            "paper": {"falls": PAPER["falls"][k], "cmd_err": PAPER["cmd_err"][k], "contact_error_pct": PAPER["cont_err"][k]},
+        }
+    return out
 
 
 def format_tables(rows: list[dict], gait_tables: dict, variant: str) -> str:
     lines = [f"### Figure 3a protocol, π_L {variant} (ours) vs the paper's π_L^bio", "",
              "| terrain | falls (ours / paper) | mean cmd_err (ours / paper) | mean contact error % (ours / paper) |",
              "|---|---|---|---|"]
-    for k in sorted(gait_tables):
-        mine = [r for r in rows if int(r["terr_freq"]) == k]
-        ok = [r for r in mine if not r["failed"]]
-        cmd = np.mean([r["cmd_err"] for r in ok]) if ok else float("nan")
-        cont = np.mean([r["cont_err"] for r in ok]) if ok else float("nan")
-        lines.append(f"| {TERRAINS[k]} | {sum(r['failed'] for r in mine)} of {len(mine)} / {PAPER['falls'][k]} | "
-                     f"{cmd:.3f} / {PAPER['cmd_err'][k]:.3f} | {cont:.1f} / {PAPER['cont_err'][k]:.1f} |")
+    for name, t in summary(rows).items():
+        paper = t["paper"]
+        lines.append(f"| {name} | {t['falls']} of {t['trials']} / {paper['falls']} | "
+                     f"{t['cmd_err']:.3f} / {paper['cmd_err']:.3f} | "
+                     f"{t['contact_error_pct']:.1f} / {paper['contact_error_pct']:.1f} |")
     lines += ["", "Per commanded gait (contact and velocity error over the trials that did not fail, "
               "velocity error = |x| + |y| + |yaw| errors; falls: trials that fell while this gait was commanded):", "",
               "| gait | " + " | ".join(f"{TERRAINS[k]} contact % / vel err / falls" for k in sorted(gait_tables)) + " |",

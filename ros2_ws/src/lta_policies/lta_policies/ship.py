@@ -6,7 +6,10 @@
 Exports the actor and its observation normaliser (lta_policies/data/<name>.pt, loadable with
 ``load_actor``), evaluates it per gait (``lta_policies.evaluate``) and writes
 lta_policies/data/<name>.json: run, checkpoint, iteration, samples, wall time, seed, commit,
-command and the evaluation figures.
+command and the evaluation figures. A run started with ``train --init-from`` is traced back to
+the run it came from: the JSON lists every stage (run, iterations, command, commit, wall time) and
+sums samples and wall time over them. ``--fig3a DIR`` also runs the Figure 3a study into DIR and
+records its per-terrain summary.
 """
 
 from __future__ import annotations
@@ -36,6 +39,41 @@ def run_commit(run_dir: Path) -> str:
     return "unknown"
 
 
+def checkpoint_iterations(run_dir: Path) -> list[int]:
+    return sorted(int(m.group(1)) for p in run_dir.glob("model_*.pt") if (m := re.fullmatch(r"model_(\d+)\.pt", p.name)))
+
+
+def lineage(run_dir: Path, end_iteration: int, root_command: str | None) -> list[dict]:
+    """The training stages that led to ``end_iteration`` of ``run_dir``, oldest first."""
+    stages = []
+    while run_dir is not None:
+        config = json.loads((run_dir / "config.json").read_text())
+        provenance = run_dir / "provenance.json"
+        sessions = json.loads(provenance.read_text())["sessions"] if provenance.exists() else []
+        first = sessions[0] if sessions else {}
+        start = first.get("start_iteration", 0)
+        saved = [i for i in checkpoint_iterations(run_dir) if i <= end_iteration]
+        last = run_dir / f"model_{saved[-1]}.pt" if saved else None
+        if sessions:  # a session that ran past the checkpoint counts pro rata
+            wall = sum(x["wall_time_s"] * min(1.0, max(0.0, (end_iteration - x["start_iteration"])
+                                                       / max(x["end_iteration"] - x["start_iteration"], 1)))
+                       for x in sessions)
+        else:
+            wall = last.stat().st_mtime - (run_dir / "config.json").stat().st_mtime if last else 0.0
+        steps = config["env"]["num_envs"] * config["runner"]["num_steps_per_env"]
+        stages.append({
+            "run": run_dir.name, "start_iteration": start, "end_iteration": end_iteration,
+            # A resumed run re-numbers its first iteration like the checkpoint it loaded: + 1.
+            "samples": (end_iteration - start + 1) * steps, "wall_time_s": round(wall, 1),
+            "seed": config["env"]["seed"], "commit": run_commit(run_dir),
+            "command": first.get("command", root_command or "unknown (the run has no provenance.json)"),
+        })
+        init_from = first.get("init_from")
+        run_dir = Path(init_from).parent if init_from else None
+        end_iteration = start
+    return stages[::-1]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m lta_policies.ship", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -43,7 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--checkpoint", type=Path, help="checkpoint to ship (default: the newest in RUN_DIR)")
     parser.add_argument("--name", default="pi_L_bio", help="file name in lta_policies/data (default: pi_L_bio)")
     parser.add_argument("--out-dir", type=Path, default=DATA_DIR, help="where to write (default: lta_policies/data)")
-    parser.add_argument("--command", help="the training command, when the run has no provenance.json")
+    parser.add_argument("--command", help="the training command of the first stage, when its run has no provenance.json")
+    parser.add_argument("--fig3a", type=Path, metavar="DIR",
+                        help="also run the Figure 3a study (all terrains) and write its CSV and table into DIR")
     parser.add_argument("--robots-per-gait", type=int, default=8, help="evaluation robots per gait (default: 8)")
     parser.add_argument("--seconds", type=float, default=10.0, help="evaluation length (default: 10 s)")
     args = parser.parse_args(argv)
@@ -55,35 +95,43 @@ def main(argv: list[str] | None = None) -> int:
     if checkpoint is None or not checkpoint.is_file():
         parser.error(f"no checkpoint to ship in {args.run_dir}")
     config = json.loads(config_path.read_text())
-    env_cfg, steps = config["env"], config["runner"]["num_steps_per_env"]
+    env_cfg = config["env"]
     blob = torch.load(checkpoint, map_location="cpu", weights_only=True)
     iteration = int(blob["iter"])
-    provenance_path = args.run_dir / "provenance.json"
-    sessions = json.loads(provenance_path.read_text())["sessions"] if provenance_path.exists() else []
-    command = args.command or (sessions[0]["command"] if sessions else None)
-    if command is None:
-        parser.error("the run has no provenance.json: say how it was trained with --command")
+    stages = lineage(args.run_dir, iteration, args.command)
+    if stages[0]["command"].startswith("unknown") and args.command is None:
+        parser.error(f"{stages[0]['run']} has no provenance.json: say how it was trained with --command")
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     weights = args.out_dir / f"{args.name}.pt"
     export_actor(blob, weights)
     result = evaluate(weights, env_cfg["variant"], args.robots_per_gait, args.seconds, seed=123, threads=2)
     print(format_result(result))
+    fig3a = None
+    if args.fig3a:
+        from lta_policies.evaluate import actor_from_file
+        from lta_policies.fig3a import run_protocol, summary
+
+        rows = run_protocol(actor_from_file(weights), env_cfg["variant"], args.fig3a, seed=123, threads=2)[1]
+        fig3a = {"command": f"python -m lta_policies.evaluate locomotion --policy {weights.name} --protocol fig3a "
+                            f"--variant {env_cfg['variant']} --seed 123", "terrains": summary(rows)}
     record = {
         "weights": weights.name,
         "run": args.run_dir.name,
         "checkpoint": checkpoint.name,
         "iteration": iteration,
-        "samples": (iteration + 1) * env_cfg["num_envs"] * steps,
-        "wall_time_s": round(checkpoint.stat().st_mtime - config_path.stat().st_mtime, 1),
+        "samples": sum(stage["samples"] for stage in stages),
+        "wall_time_s": round(sum(stage["wall_time_s"] for stage in stages), 1),
         "seed": env_cfg["seed"],
-        "commit": run_commit(args.run_dir),
-        "command": command,
+        "commit": stages[-1]["commit"],
+        "command": stages[-1]["command"],
+        "stages": stages,
         "machine": f"{env_cfg['threads']} MuJoCo threads, torch device {env_cfg['device']}",
         "evaluation_command": f"python -m lta_policies.evaluate locomotion --policy {weights.name} --protocol gaits "
                               f"--variant {env_cfg['variant']} --robots-per-gait {args.robots_per_gait} "
                               f"--seconds {args.seconds:g} --seed 123",
         "evaluation": {**result, "actor": weights.name},
+        **({"fig3a": fig3a} if fig3a else {}),
     }
     (args.out_dir / f"{args.name}.json").write_text(json.dumps(record, indent=2))
     print(f"[ship] {weights} ({weights.stat().st_size / 1e6:.2f} MB) and {args.name}.json written")

@@ -68,14 +68,27 @@ def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
     assert record["iteration"] == 1 and record["samples"] == 2 * 8 * 8 and record["seed"] == 0
     assert record["command"].endswith("--runs-dir " + str(tmp_path)) and "trot" in record["evaluation"]["gaits"]
 
+    # Fine-tuning from a checkpoint: a new run whose provenance traces back to the first.
+    tuned_dir = tmp_path / "tuned"
+    assert train_main(["locomotion", "--envs", "8", "--steps", "8", "--iterations", "1", "--threads", "1",
+                       "--init-from", str(run / "model_1.pt"), "--runs-dir", str(tuned_dir)]) == 0
+    (tuned,) = tuned_dir.iterdir()
+    assert ship_main([str(tuned), "--out-dir", str(tmp_path / "ship"), "--name", "tuned",
+                      "--robots-per-gait", "1", "--seconds", "1"]) == 0
+    record = json.loads((tmp_path / "ship" / "tuned.json").read_text())
+    assert [s["run"] for s in record["stages"]] == [run.name, tuned.name]
+    # rsl_rl numbers the first iteration of a resumed run like the checkpoint it loaded.
+    assert record["iteration"] == 1 and record["samples"] == 3 * 8 * 8
+    assert "--init-from" in record["stages"][1]["command"]
+
 
 def test_fig3a_protocol_writes_the_papers_columns(tmp_path):
     from lta_policies.fig3a import COLUMNS, run_protocol
 
     actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
-    markdown = run_protocol(actor, "bio", tmp_path, threads=1, terrains=(0, 2), grid=((0.5,), (0.0, 0.4), 1))
+    markdown, returned = run_protocol(actor, "bio", tmp_path, threads=1, terrains=(0, 2), grid=((0.5,), (0.0, 0.4), 1))
     rows = list(csv.DictReader((tmp_path / "fig3a_bio.csv").open()))
-    assert tuple(rows[0]) == COLUMNS and len(rows) == 4
+    assert tuple(rows[0]) == COLUMNS and len(rows) == 4 == len(returned)
     assert {r["terr_freq"] for r in rows} == {"0.0", "2.0"}
     for r in rows:
         errors = [float(r[c]) for c in ("x_vel_err", "y_vel_err", "yaw_vel_err")]
