@@ -27,7 +27,7 @@ import numpy as np
 from lta_estimator.contact import ContactDetector, ContactParams
 from lta_estimator.kinematics import forward_kinematics
 from lta_estimator.orientation import MahonyFilter, OrientationParams
-from lta_sim.rotations import quat_to_matrix
+from lta_sim.rotations import cross, quat_to_matrix
 from lta_estimator.velocity_kf import VelocityKF, VelocityKFParams
 from lta_sim.constants import CONTROL_DT, FOOT_RADIUS, GRAVITY, NOMINAL_BASE_HEIGHT, NOMINAL_Q
 from lta_sim.state import SensorData
@@ -178,7 +178,7 @@ class StateEstimator:
 
         self.kf.predict(np.einsum("nij,nj->ni", rot, values["accelerometer"]) - [0.0, 0.0, GRAVITY])
         feet_world = np.einsum("nij,nlj->nli", rot, feet)
-        foot_rate = np.cross(omega[:, None, :], feet) + np.einsum(
+        foot_rate = cross(omega[:, None, :], feet) + np.einsum(
             "nlij,nlj->nli", jac, values["q_dot"].reshape(-1, 4, 3)
         )
         height_trust, velocity_trust = self.contacts.trust(values["foot_force"])

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lta_sim.rotations import quat_to_matrix
+from lta_sim.rotations import cross, quat_to_matrix
 
 from lta_sim.constants import GRAVITY
 
@@ -87,7 +87,7 @@ class MahonyFilter:
         norm = np.linalg.norm(accelerometer, axis=1, keepdims=True)
         weight = np.clip(1.0 - np.abs(norm / GRAVITY - 1.0) / p.accel_band, 0.0, 1.0)
         measured_up = accelerometer / np.maximum(norm, 1e-9)
-        w_mes = weight * np.cross(measured_up, self.up_body())
+        w_mes = weight * cross(measured_up, self.up_body())
 
         omega = gyro - self.bias
         self.bias = np.clip(self.bias - p.ki * self.dt * w_mes, -p.bias_limit, p.bias_limit)
