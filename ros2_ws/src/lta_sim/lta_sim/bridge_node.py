@@ -52,6 +52,8 @@ class BridgeNode(Node):
         self.watchdog_timeout = float(self.declare_parameter("watchdog_timeout", 0.05).value)
         self.stand_without_commands = bool(self.declare_parameter("stand_without_commands", False).value)
         viewer = bool(self.declare_parameter("viewer", False).value)
+        # A line every status_period s of simulated time (0: none) showing that the robot walks.
+        self.status_period = float(self.declare_parameter("status_period", 5.0).value)
         # With a command script in the stack, lockstep advances only once the script has announced
         # the next tick's command (lta_sim.conversions.VelocityCommand): a run is then reproducible
         # however late the script player starts or however busy the machine is.
@@ -69,6 +71,8 @@ class BridgeNode(Node):
             raise NodeConfigError(f"physics_rate {physics_rate} is not a multiple of control_rate {control_rate}")
         if self.speed < 0:
             raise NodeConfigError(f"speed must be >= 0, got {self.speed}")
+        if self.status_period < 0:
+            raise NodeConfigError(f"status_period must be >= 0, got {self.status_period}")
         if viewer and display_problem():
             raise NodeConfigError(display_problem())
 
@@ -102,6 +106,7 @@ class BridgeNode(Node):
 
         self.sensor, self.truth = self.backend.reset(seed=self.seed, terrain=self.terrain)
         self.viewer = self.open_viewer() if viewer else None
+        self.status_from = (self.sim_time, self.truth.base_position[0, :2].copy(), 0.0)  # t, xy, distance
         self.publish()
         if self.mode == "lockstep":
             # Re-offer a tick nobody answered: a controller that started after it was published
@@ -160,6 +165,7 @@ class BridgeNode(Node):
         self.sensor, self.truth = self.backend.reset(seed=self.seed + self.episode, terrain=self.terrain)
         self.command = self.pending = None
         self.fallen = False
+        self.status_from = (self.sim_time, self.truth.base_position[0, :2].copy(), 0.0)
         self.publish()
         response.success, response.message = True, f"re-spawned (episode {self.episode})"
         self.get_logger().info(response.message)
@@ -218,7 +224,20 @@ class BridgeNode(Node):
                 f"the robot has fallen (base height {self.truth.base_height[0]:.2f} m); "
                 "call /lta/sim/reset to re-spawn")
         self.fallen = fallen
+        self.log_status()
         self.publish()
+
+    def log_status(self) -> None:
+        t0, xy0, distance = self.status_from
+        if not self.status_period or self.sim_time - t0 < self.status_period - 1e-9:
+            return
+        xy = self.truth.base_position[0, :2].copy()
+        step = float(np.linalg.norm(xy - xy0))
+        self.status_from = (self.sim_time, xy, distance + step)
+        self.get_logger().info(
+            f"t = {self.sim_time:.1f} s: {step / (self.sim_time - t0):.2f} m/s over the last {self.sim_time - t0:.2g} s, "
+            f"{distance + step:.1f} m walked, base height {self.truth.base_height[0]:.2f} m"
+            + (", fallen" if self.fallen else ""))
 
     def open_viewer(self):
         import mujoco

@@ -168,10 +168,23 @@ def test_bad_joint_commands_are_rejected_and_the_robot_keeps_standing(ros_node):
         bridge.stop()
 
 
+def test_status_line_reports_speed_and_distance_on_simulated_time():
+    bridge = Bridge(mode="realtime", stand_without_commands=True, status_period=1.0)
+    try:
+        bridge.wait_ready()
+        assert bridge.wait_for_line("t = 3.0 s: ", timeout=20), bridge.lines
+        status = [line for line in bridge.lines if "m/s over the last 1 s" in line]
+        assert len(status) == 3 and "t = 1.0 s: " in status[0]
+        assert "0.00 m/s over the last 1 s" in status[2] and "base height 0.26 m" in status[2]  # settled, standing
+    finally:
+        bridge.stop()
+
+
 @pytest.mark.parametrize("params, needle", [
     ({"terrain": "lava"}, "unknown terrain 'lava'"),
     ({"control_rate": -1.0}, "rates must be positive"),
     ({"mode": "turbo"}, "unknown mode 'turbo'"),
+    ({"status_period": -1.0}, "status_period must be >= 0"),
 ])
 def test_bad_parameters_fail_at_start_with_one_line(params, needle):
     bridge = Bridge(**params)
