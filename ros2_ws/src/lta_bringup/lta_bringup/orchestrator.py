@@ -34,8 +34,9 @@ class NodeProcess:
 
 
 class NodeDied(RuntimeError):
-    def __init__(self, name: str, code: int) -> None:
-        super().__init__(f"node '{name}' exited with code {code}")
+    def __init__(self, name: str, code: int, hosted: list[str] | None = None) -> None:
+        what = f"process '{name}' (nodes {', '.join(hosted)})" if hosted and len(hosted) > 1 else f"node '{name}'"
+        super().__init__(f"{what} exited with code {code}")
         self.name, self.code = name, code
 
 
@@ -81,7 +82,7 @@ class Orchestrator:
         for node in self.nodes:
             code = node.process.poll()
             if code is not None:
-                raise NodeDied(node.name, code)
+                raise NodeDied(node.name, code, node.nodes)
 
     def wait_ready(self) -> None:
         deadline = time.monotonic() + self.ready_timeout_s

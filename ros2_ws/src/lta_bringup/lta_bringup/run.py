@@ -1,8 +1,9 @@
 """Run the LTA stack: ``python -m lta_bringup.run sim [options]``.
 
 Starts the nodes of the stack (each in its own process, or some sharing one: --processes),
-waits until each process reports ready, prefixes each log line with its process's name, records every topic to MCAP, and stops everything on
-Ctrl-C, at --duration, or as soon as any node dies (then it exits non-zero naming the node).
+waits until each process reports ready, prefixes each log line with its process's name, records
+every topic to MCAP, and stops everything on Ctrl-C, at --duration, or as soon as any process
+dies (then it exits non-zero naming it and the nodes it hosted).
 """
 
 from __future__ import annotations

@@ -27,6 +27,13 @@ def test_a_crashing_node_stops_the_run_with_its_name_and_code():
     assert sleeper.process.poll() is not None, "the surviving node was not stopped"
 
 
+def test_a_crashing_shared_process_names_the_nodes_it_hosted():
+    out = io.StringIO()
+    stack = python_node("stack", "time.sleep(0.3)\nsys.exit(1)", nodes=["bridge", "policy"])
+    assert Orchestrator([stack], out=out).run(duration_s=30) == 1
+    assert "process 'stack' (nodes bridge, policy) exited with code 1" in out.getvalue()
+
+
 def test_duration_ends_the_run_and_stops_nodes_last_ones_last():
     out = io.StringIO()
     first = python_node("first", "import signal\nsignal.signal(signal.SIGINT, lambda *a: (print('bye first', flush=True), sys.exit(0)))\ntime.sleep(60)")
