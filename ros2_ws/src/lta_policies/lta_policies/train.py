@@ -65,6 +65,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations (default: 50)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the env and torch (default: 0)")
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue this run from its newest checkpoint")
+    parser.add_argument("--learning-rate", type=float, default=5e-4,
+                        help="Adam's learning rate, also over a loaded checkpoint's (default: 5e-4, Table 3; "
+                             "lower it to settle a fine-tuning)")
     parser.add_argument("--init-from", type=Path, metavar="CKPT",
                         help="start a new run from this model_<it>.pt (fine-tune); its iteration count carries on")
     parser.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where new runs go (default: runs/)")
@@ -76,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.envs < 1 or args.steps < 1 or args.iterations < 1 or args.threads < 1:
         parser.error("--envs, --steps, --iterations and --threads must be >= 1")
+    if not args.learning_rate > 0:
+        parser.error(f"--learning-rate must be > 0, got {args.learning_rate:g}")
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         parser.error("--device cuda asked for, but torch sees no CUDA device")
     if args.resume and args.init_from:
@@ -97,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
                                   seed=args.seed, device=args.device)
     env = LocomotionEnv(env_cfg)
     cfg = ppo_runner_config(num_steps_per_env=args.steps, save_interval=args.save_interval,
-                            experiment_name=f"lta_{args.policy}_{args.variant}", init_std=INIT_STD)
+                            experiment_name=f"lta_{args.policy}_{args.variant}", init_std=INIT_STD,
+                            learning_rate=args.learning_rate)
     from rsl_rl.runners import OnPolicyRunner
 
     runner = OnPolicyRunner(env, cfg, log_dir=str(run_dir), device=args.device)
@@ -107,6 +113,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[train] {'resuming' if args.resume else 'starting'} {run_dir} from {checkpoint}", flush=True)
         runner.load(str(checkpoint))
         start_iteration = runner.current_learning_iteration
+        # The loaded optimiser state carries its own learning rate; the fixed schedule never resets it.
+        for group in runner.alg.optimizer.param_groups:
+            group["lr"] = args.learning_rate
+        runner.alg.learning_rate = args.learning_rate
     (run_dir / "config.json").write_text(json.dumps({"env": asdict(env_cfg), "runner": cfg}, indent=2, default=str))
 
     print(f"[train] {args.policy}/{args.variant}: {args.envs} envs x {args.steps} steps = "
@@ -132,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         "end_iteration": runner.current_learning_iteration,
         "samples": args.envs * args.steps * iterations_done, "wall_time_s": round(wall, 1),
         "env_physics_share": round(physics_share, 3), "device": args.device, "threads": args.threads,
+        "learning_rate": args.learning_rate,
     })
     provenance_path.write_text(json.dumps(previous, indent=2))
     print(f"[train] done in {wall / 60:.1f} min; deployment weights: {run_dir / 'actor.pt'}", flush=True)
