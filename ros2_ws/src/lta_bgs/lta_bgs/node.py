@@ -92,9 +92,9 @@ class GaitSchedulerNode(Node):
             self.tick(msg)
 
     def join(self, stamp, part: str, msg) -> None:
-        if self.gate.last is not None and conversions.seconds(stamp) <= self.gate.last:
-            if part == "state":
-                self.tick(msg)  # a re-offered tick: tick() answers it again
+        if self.gate.seen(stamp):
+            if part == "state" and self.gate.answer is not None:
+                self.pub.publish(self.gate.answer)  # a re-offered tick: answer it again
             return
         tick = self.ticks.add(stamp, part, msg)
         if tick is not None:

@@ -19,13 +19,12 @@ from rclpy.node import Node
 from lta_bgs.scheduler import beta_l
 from lta_estimator.node import estimated_state
 from lta_policies import SHIPPED_LOCOMOTION_POLICY
-from lta_policies.observation import joint_targets, locomotion_observation, observation_dim
+from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation, observation_dim
 from lta_policies.ppo_config import load_actor
 from lta_sim import constants, conversions
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
-VARIANTS = ("bio", "no_beta", "no_se")
 
 
 class LocomotionPolicyNode(Node):
@@ -58,7 +57,7 @@ class LocomotionPolicyNode(Node):
 
     def join(self, stamp, state: RobotState | None = None, reference: GaitReference | None = None) -> None:
         """Act once both messages of a tick are here; answer a re-offered tick again."""
-        if self.gate.last is not None and conversions.seconds(stamp) <= self.gate.last:
+        if self.gate.seen(stamp):
             if self.gate.answer is not None and reference is not None:
                 self.pub.publish(self.gate.answer)
             return

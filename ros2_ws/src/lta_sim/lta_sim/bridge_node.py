@@ -35,11 +35,6 @@ RELIABLE = reliable_qos()
 HEARTBEAT_S = 0.25
 
 
-def tick_key(t: float) -> int:
-    """A tick's time as integer nanoseconds: float seconds do not survive the stamp round trip."""
-    return int(round(t * 1e9))
-
-
 class BridgeNode(Node):
     def __init__(self, **node_options) -> None:
         super().__init__("lta_bridge", **node_options)
@@ -73,8 +68,8 @@ class BridgeNode(Node):
             raise NodeConfigError(f"speed must be >= 0, got {self.speed}")
         if self.status_period < 0:
             raise NodeConfigError(f"status_period must be >= 0, got {self.status_period}")
-        if viewer and display_problem():
-            raise NodeConfigError(display_problem())
+        if viewer and (problem := display_problem()):
+            raise NodeConfigError(problem)
 
         self.backend = MujocoBackend(
             num_envs=1, terrain=self.terrain, seed=self.seed,
@@ -136,12 +131,12 @@ class BridgeNode(Node):
             return
         self.command = msg
         self.last_command_wall = time.monotonic()
-        offered = self.offered_wall.pop(tick_key(conversions.seconds(msg.header.stamp)), None)
+        # Ticks are keyed by integer nanoseconds: float seconds do not survive the stamp round trip.
+        offered = self.offered_wall.pop(conversions.nanoseconds(msg.header.stamp), None)
         if offered is not None:
             self.latencies.append(self.last_command_wall - offered)
         if self.mode == "lockstep":
-            stamp = conversions.seconds(msg.header.stamp)
-            if abs(stamp - self.sim_time) < 0.5 * self.control_dt:
+            if abs(conversions.seconds(msg.header.stamp) - self.sim_time) < 0.5 * self.control_dt:
                 self.pending = msg
                 if self.speed == 0:
                     self.advance_pending()
@@ -274,7 +269,7 @@ class BridgeNode(Node):
         self.pub_imu.publish(conversions.imu_msg(self.sensor, t))
         self.pub_joints.publish(conversions.joint_state_msg(self.sensor, t))
         # SensorState last: in lockstep its arrival starts the next tick of the controllers.
-        self.offered_wall.setdefault(tick_key(t), self.last_publish_wall)
+        self.offered_wall.setdefault(conversions.nanoseconds(clock.clock), self.last_publish_wall)
         if len(self.offered_wall) > 100:  # ticks nobody answered
             self.offered_wall.pop(min(self.offered_wall))
         self.pub_sensor.publish(conversions.sensor_state_msg(self.sensor, t))

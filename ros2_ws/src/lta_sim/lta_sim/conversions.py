@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Quaternion
+from geometry_msgs.msg import Quaternion, Twist
 from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth
 from sensor_msgs.msg import Imu, JointState
 
@@ -20,12 +20,24 @@ from lta_sim.state import GroundTruth, SensorData
 
 
 def stamp(seconds: float) -> Time:
-    nanoseconds = int(round(seconds * 1e9))
-    return Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)
+    ns = int(round(seconds * 1e9))
+    return Time(sec=ns // 10**9, nanosec=ns % 10**9)
+
+
+def nanoseconds(time_msg: Time) -> int:
+    """A stamp as one exact integer, the key of a tick (``stamp(t)`` rounds t to the nanosecond)."""
+    return time_msg.sec * 10**9 + time_msg.nanosec
 
 
 def seconds(time_msg: Time) -> float:
     return time_msg.sec + time_msg.nanosec * 1e-9
+
+
+def twist_msg(vx: float, vy: float, wz: float) -> Twist:
+    """A /cmd_vel command: v_x, v_y [m/s] and yaw rate [rad/s] in the base frame."""
+    msg = Twist()
+    msg.linear.x, msg.linear.y, msg.angular.z = float(vx), float(vy), float(wz)
+    return msg
 
 
 def sensor_state_msg(sensor: SensorData, t: float, i: int = 0) -> SensorState:
@@ -132,11 +144,15 @@ class StampGate:
         self.last: float | None = None
         self.answer = None
 
+    def seen(self, stamp_msg: Time) -> bool:
+        """This tick, or a later one, has already been handled."""
+        return self.last is not None and seconds(stamp_msg) <= self.last
+
     def fresh(self, stamp_msg: Time) -> bool:
-        t = seconds(stamp_msg)
-        if self.last is not None and t <= self.last:
+        """True, and the tick is marked handled, unless it was ``seen`` before."""
+        if self.seen(stamp_msg):
             return False
-        self.last = t
+        self.last = seconds(stamp_msg)
         return True
 
 
@@ -152,7 +168,7 @@ class TickJoin:
         self.pending: dict[int, dict[str, object]] = {}
 
     def add(self, stamp_msg: Time, part: str, msg) -> dict[str, object] | None:
-        key = stamp_msg.sec * 10**9 + stamp_msg.nanosec
+        key = nanoseconds(stamp_msg)
         tick = self.pending.setdefault(key, {})
         tick[part] = msg
         if len(tick) < len(self.parts):
@@ -187,10 +203,6 @@ class VelocityCommand:
         self.scripted: dict[int, tuple[np.ndarray, int]] = {}
         self.keep = keep
 
-    @staticmethod
-    def key(stamp_msg: Time) -> int:
-        return stamp_msg.sec * 10**9 + stamp_msg.nanosec
-
     def on_twist(self, msg) -> bool:
         """Take a Twist; False (and nothing changes) when it holds NaN or inf."""
         v = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=float)
@@ -208,17 +220,17 @@ class VelocityCommand:
         v = np.asarray(msg.velocity_command, dtype=float)
         if not np.all(np.isfinite(v)):
             return False
-        self.scripted[self.key(msg.header.stamp)] = (v, int(msg.gait))
+        self.scripted[nanoseconds(msg.header.stamp)] = (v, int(msg.gait))
         if len(self.scripted) > self.keep:
             self.scripted.pop(min(self.scripted))
         return True
 
     def has_script(self, stamp_msg: Time) -> bool:
-        return self.key(stamp_msg) in self.scripted
+        return nanoseconds(stamp_msg) in self.scripted
 
     def at(self, stamp_msg: Time) -> tuple[np.ndarray, int]:
         """(v_cmd, scripted gait or NO_GAIT) for the tick ``stamp_msg``; zero after a Twist timeout."""
-        return self.scripted.get(self.key(stamp_msg), (self.current(), self.NO_GAIT))
+        return self.scripted.get(nanoseconds(stamp_msg), (self.current(), self.NO_GAIT))
 
     def current(self) -> np.ndarray:
         """The latest Twist's command, or zero once it has timed out."""
