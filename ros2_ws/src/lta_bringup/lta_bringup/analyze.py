@@ -56,24 +56,19 @@ def vec(v) -> list[float]:
 
 
 def read_recording(path: Path) -> Recording:
-    from mcap_ros2.decoder import DecoderFactory
-
     from lta_bringup.bag import RecordStream
+    from lta_sim.conversions import seconds
 
-    factory, decoders = DecoderFactory(), {}
     by_topic: dict[str, dict[float, object]] = {t: {} for t in TOPICS[:3]}
     commands: list[tuple[int, np.ndarray]] = []
     stamps_of_truth_log = {}
-    for schema, channel, message in RecordStream(path).messages():
-        if channel.topic not in TOPICS or schema is None or not schema.data:
+    for channel, message, msg in RecordStream(path).decoded(set(TOPICS)):
+        if msg is None:
             continue
-        decoder = decoders.get(schema.id) or decoders.setdefault(
-            schema.id, factory.decoder_for(channel.message_encoding, schema))
-        msg = decoder(message.data)
         if channel.topic == "/cmd_vel":
             commands.append((message.log_time, np.array([msg.linear.x, msg.linear.y, msg.angular.z])))
             continue
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = seconds(msg.header.stamp)
         by_topic[channel.topic][stamp] = msg
         if channel.topic == TOPICS[0]:
             stamps_of_truth_log[stamp] = message.log_time
@@ -227,8 +222,8 @@ def main(argv: list[str] | None = None) -> int:
 
         if not args.out_dir:
             parser.error("--video needs -o DIR")
-        if osmesa_problem():
-            parser.error(osmesa_problem())
+        if problem := osmesa_problem():
+            parser.error(problem)
     try:
         rec = read_recording(args.recording)
     except ValueError as error:

@@ -67,6 +67,22 @@ class RecordStream:
             except (McapError, ValueError, KeyError, struct.error) as error:
                 self.truncated = f"{type(error).__name__} {error}".strip()
 
+    def decoded(self, topics: set[str] | None = None) -> Iterator[tuple[Channel, Message, object | None]]:
+        """(channel, message, decoded message) of ``topics`` (all if None), decoded with
+        mcap-ros2-support; None where the file holds no definition for the message."""
+        from mcap_ros2.decoder import DecoderFactory
+
+        factory, decoders = DecoderFactory(), {}
+        for schema, channel, message in self.messages():
+            if topics is not None and channel.topic not in topics:
+                continue
+            if schema is None or not schema.data:
+                yield channel, message, None
+                continue
+            if schema.id not in decoders:
+                decoders[schema.id] = factory.decoder_for(channel.message_encoding, schema)
+            yield channel, message, decoders[schema.id](message.data)
+
 
 def read_contents(path: Path) -> BagContents:
     stream = RecordStream(path)
@@ -102,23 +118,14 @@ def format_info(path: Path, contents: BagContents) -> str:
 
 def echo(path: Path, topic: str, limit: int | None, out=None) -> int:
     out = out or sys.stdout
-    from mcap_ros2.decoder import DecoderFactory
-
-    factory = DecoderFactory()
-    decoders = {}
     shown = 0
     stream = RecordStream(path)
-    for schema, channel, message in stream.messages():
-        if channel.topic != topic:
-            continue
-        if schema is None or not schema.data:
+    for _, message, msg in stream.decoded({topic}):
+        if msg is None:
             print(f"--- {message.log_time}: {len(message.data)} bytes (no definition recorded)", file=out)
         else:
-            decoder = decoders.get(schema.id)
-            if decoder is None:
-                decoder = decoders[schema.id] = factory.decoder_for(channel.message_encoding, schema)
             print(f"--- {message.log_time}", file=out)
-            print(decoder(message.data), file=out)
+            print(msg, file=out)
         shown += 1
         if limit is not None and shown >= limit:
             break

@@ -27,12 +27,6 @@ LOOKAHEAD_S = 1.0
 RELIABLE = reliable_qos()
 
 
-def twist(step) -> Twist:
-    msg = Twist()
-    msg.linear.x, msg.linear.y, msg.angular.z = step.vx, step.vy, step.wz
-    return msg
-
-
 class CommandScriptNode(Node):
     def __init__(self, **node_options) -> None:
         super().__init__("lta_command_script", **node_options)
@@ -50,7 +44,7 @@ class CommandScriptNode(Node):
         self.pub_cmd = self.create_publisher(Twist, "/cmd_vel", RELIABLE)
         self.pub_script = self.create_publisher(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT,
                                                 latched_qos(conversions.VelocityCommand.QOS_DEPTH))
-        self.announced: float | None = None  # the last tick a stamped command went out for
+        self.next_tick = 0  # index of the first tick no stamped command has gone out for
         self.create_subscription(Clock, "/clock", self.on_clock, RELIABLE)
         self.get_logger().info(f"playing {path} ({self.steps[-1].t:g} s)")
 
@@ -64,18 +58,17 @@ class CommandScriptNode(Node):
             return
         t = conversions.seconds(msg.clock)
         step = step_at(self.steps, t)
-        self.pub_cmd.publish(twist(step))
+        self.pub_cmd.publish(conversions.twist_msg(step.vx, step.vy, step.wz))
         # The script is known in advance: send each tick's command once, LOOKAHEAD_S ahead, so a
         # busy machine cannot make a node meet a tick before its command (see VelocityCommand).
-        first = 0 if self.announced is None else int(round(self.announced / self.control_dt)) + 1
         last = int(round((t + LOOKAHEAD_S) / self.control_dt))
-        for k in range(first, last + 1):
+        for k in range(self.next_tick, last + 1):
             tick = k * self.control_dt
             step_k = step_at(self.steps, tick)
             command = ScriptCommand(velocity_command=[step_k.vx, step_k.vy, step_k.wz], gait=step_k.gait)
             command.header.stamp = conversions.stamp(tick)
             self.pub_script.publish(command)
-            self.announced = tick
+        self.next_tick = max(self.next_tick, last + 1)
         if step.gait != self.gait:
             self.gait = step.gait
             self.get_logger().info(f"t = {step.t:g} s: v = ({step.vx:g}, {step.vy:g}, {step.wz:g}), "

@@ -32,12 +32,21 @@ class NodeProcess:
     process: subprocess.Popen | None = None
     ready: threading.Event = field(default_factory=threading.Event)
 
+    @property
+    def shared(self) -> bool:
+        return len(self.nodes) > 1
+
+    @property
+    def label(self) -> str:
+        """The name, with the hosted nodes when the process is shared."""
+        return f"{self.name} ({', '.join(self.nodes)})" if self.shared else self.name
+
 
 class NodeDied(RuntimeError):
-    def __init__(self, name: str, code: int, hosted: list[str] | None = None) -> None:
-        what = f"process '{name}' (nodes {', '.join(hosted)})" if hosted and len(hosted) > 1 else f"node '{name}'"
+    def __init__(self, node: NodeProcess, code: int) -> None:
+        what = f"process '{node.name}' (nodes {', '.join(node.nodes)})" if node.shared else f"node '{node.name}'"
         super().__init__(f"{what} exited with code {code}")
-        self.name, self.code = name, code
+        self.name, self.code = node.name, code
 
 
 class Orchestrator:
@@ -70,7 +79,7 @@ class Orchestrator:
             # A session of its own: a terminal's Ctrl-C reaches only us, and we stop the
             # nodes in order.
             own_env = dict(env)
-            if len(node.nodes) > 1:
+            if node.shared:
                 own_env["RCUTILS_CONSOLE_OUTPUT_FORMAT"] = "[{severity}] [{name}] {message}"
             node.process = subprocess.Popen(
                 node.command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -82,7 +91,7 @@ class Orchestrator:
         for node in self.nodes:
             code = node.process.poll()
             if code is not None:
-                raise NodeDied(node.name, code, node.nodes)
+                raise NodeDied(node, code)
 
     def wait_ready(self) -> None:
         deadline = time.monotonic() + self.ready_timeout_s
@@ -141,8 +150,7 @@ class Orchestrator:
         try:
             self.start()
             self.wait_ready()
-            hosted = lambda n: f"{n.name} ({', '.join(n.nodes)})" if len(n.nodes) > 1 else n.name  # noqa: E731
-            self.log("run", f"all {len(self.nodes)} processes ready: {', '.join(hosted(n) for n in self.nodes)}")
+            self.log("run", f"all {len(self.nodes)} processes ready: {', '.join(n.label for n in self.nodes)}")
             started = time.monotonic()
             try:
                 self.supervise(duration_s)

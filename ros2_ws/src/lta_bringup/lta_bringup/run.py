@@ -226,8 +226,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"{option}: no such file {path}")
     if args.speed < 0:
         parser.error(f"--speed must be >= 0, got {args.speed:g}")
-    if args.viewer and display_problem():
-        parser.error(display_problem())
+    if args.viewer and (problem := display_problem()):
+        parser.error(problem)
     names = selected_nodes(args, parser)
     record = record_path(args, parser) if "recorder" in names else None
 

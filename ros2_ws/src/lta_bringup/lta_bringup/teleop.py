@@ -16,8 +16,8 @@ import sys
 from dataclasses import dataclass, replace
 
 from lta_bgs.gaits import NAMES, NUM_GAITS
-
-AUTO = 255  # GaitCommand.AUTO; kept here so the key logic imports no ROS
+from lta_bgs.scheduler import BGSParams
+from lta_policies.commands import AUTO
 PUBLISH_HZ = 20.0
 
 
@@ -31,7 +31,7 @@ class TeleopState:
 
 
 MOTION_KEYS = {"w": ("vx", 1), "s": ("vx", -1), "a": ("vy", 1), "d": ("vy", -1), "q": ("wz", 1), "e": ("wz", -1)}
-LIMITS = {"vx": 2.5, "vy": 0.5, "wz": 1.0}  # as the gait scheduler's default command limits
+LIMITS = dict(zip(("vx", "vy", "wz"), BGSParams().max_command))  # the gait scheduler's command limits
 
 
 def apply_key(state: TeleopState, key: str, step: float) -> TeleopState:
@@ -63,6 +63,7 @@ def run_keyboard(step: float) -> int:
     from geometry_msgs.msg import Twist
     from lta_msgs.msg import GaitCommand
 
+    from lta_sim.conversions import twist_msg
     from lta_sim.node_runtime import apply_discovery_defaults, reliable_qos
 
     apply_discovery_defaults()
@@ -86,9 +87,7 @@ def run_keyboard(step: float) -> int:
                 if new.gait != state.gait:
                     pub_gait.publish(GaitCommand(gait=new.gait, source=GaitCommand.SOURCE_OVERRIDE))
                 state = new
-            cmd = Twist()
-            cmd.linear.x, cmd.linear.y, cmd.angular.z = state.vx, state.vy, state.wz
-            pub_cmd.publish(cmd)
+            pub_cmd.publish(twist_msg(state.vx, state.vy, state.wz))
             rclpy.spin_once(node, timeout_sec=0)
         pub_cmd.publish(Twist())  # leave the robot with a stop command
 

@@ -131,7 +131,7 @@ class StateEstimator:
 
         # A robot fed absurd but finite values may overflow; it is caught and reset below.
         with np.errstate(over="ignore", invalid="ignore"):
-            contact = self._filter(values, ~bad_input, contact_prior)
+            contact, rot = self._filter(values, ~bad_input, contact_prior)
             bad_state = ~(
                 np.isfinite(self.attitude.quaternion).all(axis=1)
                 & np.isfinite(self.attitude.bias).all(axis=1)
@@ -143,9 +143,9 @@ class StateEstimator:
         self._ticks += 1
         if failed.any():
             self._clear(failed)
+            rot = quat_to_matrix(self.attitude.quaternion)  # the cleared robots restart upright
         diagnostics = _diagnose(failed, bad_fields)
 
-        rot = quat_to_matrix(self.attitude.quaternion)
         state = EstimatedState(
             gravity_body=rot[:, 2, :].copy(),
             q=values["q"],
@@ -162,10 +162,10 @@ class StateEstimator:
 
     def _filter(
         self, values: dict[str, np.ndarray], good: np.ndarray, contact_prior: np.ndarray | None
-    ) -> np.ndarray:
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One period of the three filters; robots awaiting a start with good input start first.
 
-        Returns the contact state (N, 4).
+        Returns the contact state (N, 4) and the base rotation matrices (N, 3, 3) after the update.
         """
         feet, jac = forward_kinematics(values["q"])
         start = self._needs_start & good
@@ -188,7 +188,7 @@ class StateEstimator:
             velocity_trust=velocity_trust,
             height_trust=height_trust,
         )
-        return contact
+        return contact, rot
 
     def _start(self, mask: np.ndarray, values: dict[str, np.ndarray], feet: np.ndarray) -> None:
         """Initialise the masked robots from their first finite sample."""

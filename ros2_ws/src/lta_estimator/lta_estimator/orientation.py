@@ -94,8 +94,9 @@ class MahonyFilter:
 
         # Exact quaternion integration of a constant rate over dt.
         rate = omega + p.kp * w_mes
-        angle = np.linalg.norm(rate, axis=1, keepdims=True) * self.dt
-        axis = rate / np.maximum(np.linalg.norm(rate, axis=1, keepdims=True), 1e-12)
+        speed = np.linalg.norm(rate, axis=1, keepdims=True)
+        angle = speed * self.dt
+        axis = rate / np.maximum(speed, 1e-12)
         delta = np.concatenate([np.cos(angle / 2), np.sin(angle / 2) * axis], axis=1)
         quat = quat_multiply(self.quaternion, delta)
         self.quaternion = quat / np.linalg.norm(quat, axis=1, keepdims=True)

@@ -25,9 +25,14 @@ STILL = 0.05          # |v_cmd| [m/s] and |ω_cmd| [rad/s] below this count as "
 RUN_FROUDE = 0.35     # trot -> run above this Froude number (v ~ 1.17 m/s for h = 0.4 m)
 
 
+def is_still(v_cmd: np.ndarray) -> bool:
+    """Every component of [v_x, v_y, ω_z] below STILL: a command to stand still."""
+    return bool(np.all(np.abs(v_cmd) < STILL))
+
+
 def froude_gait(v_cmd: np.ndarray, run_froude: float = RUN_FROUDE) -> int:
     """Stand at (near) zero command, trot at low Froude number, run above ``run_froude``."""
-    if np.all(np.abs(v_cmd) < STILL):
+    if is_still(v_cmd):
         return STAND
     return RUN if float(froude_number(v_cmd[:2], C.LEG_LENGTH)) > run_froude else TROT
 

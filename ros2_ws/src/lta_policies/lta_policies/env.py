@@ -25,13 +25,12 @@ from lta_estimator.estimator import EstimatedState, StateEstimator
 from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
 from lta_policies.commands import CommandConfig, RandomCommands, ScriptedCommands, Step
-from lta_policies.metrics import contact_error, velocity_error
-from lta_policies.observation import joint_targets, locomotion_observation
+from lta_policies.metrics import contact_error, stability_error, velocity_error
+from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation
 from lta_sim import constants as C
 from lta_sim.backend import MujocoBackend
 from lta_sim.state import GroundTruth, SensorData
 
-VARIANTS = ("bio", "no_beta", "no_se")
 HIP_JOINTS = np.arange(0, C.NUM_JOINTS, 3)
 
 
@@ -82,6 +81,12 @@ def yaw_of(quaternion: np.ndarray) -> np.ndarray:
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def foot_clearance(truth: GroundTruth, terrain) -> np.ndarray:
+    """(N, 4) height of each foot's sole above the ground under it."""
+    feet = truth.foot_position
+    return feet[..., 2] - terrain.height(feet[..., 0], feet[..., 1]) - C.FOOT_RADIUS
+
+
 def feet_in_yaw_frame(truth: GroundTruth, terrain) -> np.ndarray:
     """Feet as the BGS references them: x, y from the base in its yaw frame; z above the ground."""
     rel = truth.foot_position - truth.base_position[:, None, :]
@@ -89,9 +94,7 @@ def feet_in_yaw_frame(truth: GroundTruth, terrain) -> np.ndarray:
     c, s = np.cos(yaw), np.sin(yaw)
     x = c * rel[..., 0] + s * rel[..., 1]
     y = -s * rel[..., 0] + c * rel[..., 1]
-    feet = truth.foot_position
-    z = feet[..., 2] - terrain.height(feet[..., 0], feet[..., 1]) - C.FOOT_RADIUS
-    return np.stack([x, y, z], axis=-1)
+    return np.stack([x, y, foot_clearance(truth, terrain)], axis=-1)
 
 
 def truth_state(sensor: SensorData, truth: GroundTruth) -> EstimatedState:
@@ -215,10 +218,10 @@ class LocomotionEnv:
     def _observe(self) -> TensorDict:
         policy_obs = locomotion_observation(self.reference.beta_L, self.state.vector(), self.v_cmd, self.cfg.variant)
         truth = self.truth
-        feet = feet_in_yaw_frame(truth, self.backend.terrain)
         privileged = np.concatenate([
             truth.base_linear_velocity_body, truth.base_angular_velocity, truth.gravity_body,
-            truth.base_height[:, None], truth.foot_contact.astype(float), feet[..., 2],
+            truth.base_height[:, None], truth.foot_contact.astype(float),
+            foot_clearance(truth, self.backend.terrain),
             self.reference.phase, (self.kp / C.KP)[:, None],
         ], axis=1)
         as_tensor = lambda a: torch.as_tensor(a, dtype=torch.float32, device=self.device)  # noqa: E731
@@ -240,7 +243,7 @@ class LocomotionEnv:
             "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet, feet_ref),
             "stability": rewards.stability(
                 truth.foot_velocity, ref.contact_ref, truth.base_angular_velocity[:, :2],
-                np.linalg.norm(truth.gravity_body - np.array([0.0, 0.0, 1.0]), axis=-1),
+                stability_error(truth.gravity_body),
                 truth.base_height - self.cfg.target_height, sensor.q[:, HIP_JOINTS]),
         }
         # The first ticks after a reset have no jerk history: no efficiency penalty there.

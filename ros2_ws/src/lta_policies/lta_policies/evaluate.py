@@ -17,14 +17,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from lta_bgs.gaits import NAMES, NUM_GAITS
-from lta_policies.env import VARIANTS, LocomotionEnv, LocomotionEnvConfig
+from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
+from lta_policies.observation import VARIANTS
 from lta_policies.metrics import contact_error, velocity_error
 from lta_policies.ppo_config import export_actor, load_actor
 
@@ -35,8 +35,7 @@ def actor_from_file(path: Path) -> torch.nn.Module:
     """Deployment weights (actor.pt), or the actor of a training checkpoint (model_<it>.pt)."""
     blob = torch.load(path, map_location="cpu", weights_only=True)
     if isinstance(blob, dict) and "actor_state_dict" in blob:
-        with tempfile.TemporaryDirectory() as tmp:
-            return export_actor(blob, Path(tmp) / "actor.pt")
+        return export_actor(blob, None)
     return load_actor(path)
 
 

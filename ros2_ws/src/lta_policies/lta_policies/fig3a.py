@@ -20,6 +20,7 @@ import torch
 from lta_bgs.gaits import NAMES, STAND
 from lta_policies.commands import GaitCycleCommands
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig, RandomizationConfig
+from lta_policies.metrics import contact_error
 
 VX = (0.0, 0.25, 0.5, 0.75, 1.0)
 YAW = (-0.8, -0.4, 0.0, 0.4, 0.8)
@@ -70,7 +71,7 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
             target = np.zeros((n, 6))
             target[:, 0], target[:, 5] = v_cmd[:, 0], v_cmd[:, 2]
             err = np.abs(actual - target)
-            mismatch = (truth.foot_contact != env.reference.contact_ref).mean(axis=1)
+            mismatch = contact_error(truth.foot_contact, env.reference.contact_ref)
             abs_err += live[:, None] * err
             contact_mismatch += live * mismatch
             ticks += live

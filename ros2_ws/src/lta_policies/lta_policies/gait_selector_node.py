@@ -18,7 +18,7 @@ from lta_msgs.msg import GaitCommand, RobotState, ScriptCommand
 from rclpy.node import Node
 
 from lta_bgs.gaits import NAMES, NUM_GAITS, STAND, parse_gait
-from lta_policies.commands import RUN_FROUDE, STILL, froude_gait
+from lta_policies.commands import RUN_FROUDE, froude_gait, is_still
 from lta_sim import conversions
 from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
 
@@ -88,8 +88,7 @@ class GaitSelectorNode(Node):
         if scripted != GaitCommand.AUTO:
             return scripted, GaitCommand.SOURCE_OVERRIDE
         if self.fixed is not None:
-            still = np.all(np.abs(v_cmd) < STILL)
-            return (STAND if still else self.fixed), GaitCommand.SOURCE_RULE
+            return (STAND if is_still(v_cmd) else self.fixed), GaitCommand.SOURCE_RULE
         return froude_gait(v_cmd, self.run_froude), GaitCommand.SOURCE_RULE
 
     def on_state(self, msg: RobotState) -> None:

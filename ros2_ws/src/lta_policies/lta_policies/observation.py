@@ -11,6 +11,8 @@ import numpy as np
 from lta_sim import constants as C
 
 BETA_L_DIM, STATE_DIM, COMMAND_DIM = 16, 50, 3
+# The paper's π_L and its two ablations: without β_L, and with simulator truth for s.
+VARIANTS = ("bio", "no_beta", "no_se")
 
 
 def observation_dim(variant: str) -> int:

@@ -259,9 +259,10 @@ def _actor_state(src: Any) -> tuple[dict, str | None, float]:
     return policy.state_dict(), name, param
 
 
-def export_actor(runner_or_policy: Any, path: str | os.PathLike, activation: str = "leaky_relu", obs_groups: list[str] | None = None,
+def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activation: str = "leaky_relu", obs_groups: list[str] | None = None,
                  obs_eps: float = 1e-2) -> DeployedActor:
-    """Write the actor MLP and its observation normalizer to ``path`` for deployment. Returns the module.
+    """Write the actor MLP and its observation normalizer to ``path`` for deployment. Returns the module
+    (``path`` None: only build it, e.g. to evaluate a checkpoint).
 
     ``runner_or_policy`` may be an ``OnPolicyRunner``, its ``alg.get_policy()`` (an ``MLPModel``), or a
     runner checkpoint (a path or loaded dict). A checkpoint does not record the activation or the obs
@@ -287,6 +288,8 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike, activation: str
     else:  # obs_normalization=False: identity
         actor.obs_eps = 0.0
     actor = actor.cpu().eval()
+    if path is None:
+        return actor
 
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     std_key = next((k for k in state if k.startswith("distribution.")), None)

@@ -24,7 +24,7 @@ import torch
 from lta_policies import DATA_DIR
 from lta_policies.evaluate import evaluate, format_result
 from lta_policies.ppo_config import export_actor
-from lta_policies.train import latest_checkpoint
+from lta_policies.train import checkpoint_iterations, latest_checkpoint
 
 
 
@@ -37,10 +37,6 @@ def run_commit(run_dir: Path) -> str:
         if match:
             return match.group(1) + ("-dirty" if "modified:" in text else "")
     return "unknown"
-
-
-def checkpoint_iterations(run_dir: Path) -> list[int]:
-    return sorted(int(m.group(1)) for p in run_dir.glob("model_*.pt") if (m := re.fullmatch(r"model_(\d+)\.pt", p.name)))
 
 
 def lineage(run_dir: Path, end_iteration: int, root_command: str | None) -> list[dict]:

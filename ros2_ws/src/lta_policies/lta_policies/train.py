@@ -26,16 +26,21 @@ from pathlib import Path
 
 import torch
 
-from lta_policies.env import VARIANTS, LocomotionEnv, LocomotionEnvConfig
+from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
+from lta_policies.observation import VARIANTS
 from lta_policies.ppo_config import export_actor, install_std_floor, ppo_runner_config
 
 INIT_STD = 0.5  # ours: q* = 0.8 a + q0, so std 1 would be 0.8 rad of joint noise
 
 
+def checkpoint_iterations(run_dir: Path) -> list[int]:
+    """The iterations of the run's model_<it>.pt checkpoints, in order."""
+    return sorted(int(m.group(1)) for p in run_dir.glob("model_*.pt") if (m := re.fullmatch(r"model_(\d+)\.pt", p.name)))
+
+
 def latest_checkpoint(run_dir: Path) -> Path | None:
-    found = [(int(m.group(1)), p) for p in run_dir.glob("model_*.pt")
-             if (m := re.fullmatch(r"model_(\d+)\.pt", p.name))]
-    return max(found)[1] if found else None
+    iterations = checkpoint_iterations(run_dir)
+    return run_dir / f"model_{iterations[-1]}.pt" if iterations else None
 
 
 def git_commit() -> str:

@@ -43,3 +43,16 @@ def spin_for(executor, spins: int) -> None:
 def wait_for_subscribers(executor, *publishers) -> None:
     """Spin until every publisher is matched with at least one subscription (DDS discovery)."""
     spin_until(executor, lambda: all(p.get_subscription_count() > 0 for p in publishers))
+
+
+def wire(executor, probe, qos, listen: tuple, *publish: tuple) -> tuple:
+    """The probe's side of a node test: subscribe to ``listen`` = (type, topic) and create a
+    publisher per (type, topic) of ``publish``, matched with the node's subscriptions.
+
+    Returns (the list the received messages are appended to, *publishers).
+    """
+    received: list = []
+    probe.create_subscription(*listen, received.append, qos)
+    publishers = [probe.create_publisher(msg_type, topic, qos) for msg_type, topic in publish]
+    wait_for_subscribers(executor, *publishers)
+    return (received, *publishers)
