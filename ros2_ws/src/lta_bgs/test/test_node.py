@@ -12,7 +12,7 @@ from lta_msgs.msg import GaitCommand, GaitReference, RobotState  # noqa: E402
 from lta_bgs.gaits import DUTY, TROT  # noqa: E402
 from lta_bgs.node import RELIABLE, GaitSchedulerNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.testing import in_process, spin_for, spin_until, wait_for_subscribers  # noqa: E402
+from lta_sim.testing import in_process, spin_for, spin_until, wire  # noqa: E402
 
 
 def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected():
@@ -21,15 +21,10 @@ def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected():
 
 
 def check_node(executor, probe, bgs):
-    refs: list[GaitReference] = []
-    probe.create_subscription(GaitReference, "/lta/gait_reference", refs.append, RELIABLE)
-    pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
-    pub_gait = probe.create_publisher(GaitCommand, "/lta/gait_command", RELIABLE)
-    pub_cmd = probe.create_publisher(Twist, "/cmd_vel", RELIABLE)
-    wait_for_subscribers(executor, pub_state, pub_gait, pub_cmd)
-    cmd = Twist()
-    cmd.linear.x = 0.5
-    pub_cmd.publish(cmd)
+    refs, pub_state, pub_gait, pub_cmd = wire(
+        executor, probe, RELIABLE, (GaitReference, "/lta/gait_reference"),
+        (RobotState, "/lta/robot_state"), (GaitCommand, "/lta/gait_command"), (Twist, "/cmd_vel"))
+    pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
     pub_gait.publish(GaitCommand(gait=TROT, source=GaitCommand.SOURCE_OVERRIDE))
     spin_for(executor, 20)
     ticks = 200

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Twist
 from lta_msgs.msg import GaitReference, SensorState, SimGroundTruth
 from mcap.writer import Writer
 from rclpy.serialization import serialize_message
@@ -16,7 +15,7 @@ from lta_bringup.analyze import main
 from lta_bringup.msg_definitions import full_definition
 from lta_bringup.video import osmesa_problem
 from lta_sim import constants as C
-from lta_sim.conversions import stamp
+from lta_sim.conversions import stamp, twist_msg
 
 TICKS, DT, SPEED = 200, 0.01, 0.5
 
@@ -43,8 +42,7 @@ def write_walk(path):
             truth.qpos = [SPEED * t, 0.0, 0.28, 1.0, 0.0, 0.0, 0.0, *C.NOMINAL_Q]
             sensor = SensorState(tau=np.full(12, 2.0), q_dot=np.full(12, 1.0))
             ref = GaitReference(contact_ref=contacts, gait=TROT, phase=np.full(4, (t / 0.4) % 1.0))
-            cmd = Twist()
-            cmd.linear.x = SPEED
+            cmd = twist_msg(SPEED, 0.0, 0.0)
             for msg in (truth, sensor, ref):
                 msg.header.stamp = stamp(t)
             log_ns = int(t * 1e9) + 1000

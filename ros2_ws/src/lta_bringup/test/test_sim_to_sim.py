@@ -19,11 +19,12 @@ import pytest
 import torch
 import yaml
 
-from lta_bringup.bag import RecordStream
+from lta_bringup.bag import RecordStream, read_contents
 from lta_policies import SHIPPED_LOCOMOTION_POLICY
 from lta_policies.commands import parse_entries
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig, RandomizationConfig
 from lta_policies.ppo_config import load_actor
+from lta_sim import conversions
 
 SECONDS = 10.0
 SCRIPT = [
@@ -51,22 +52,12 @@ def env_rollout(steps: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array(positions), np.array(gaits)
 
 
-def decoded(path, topics):
-    from mcap_ros2.decoder import DecoderFactory
-
-    factory, decoders = DecoderFactory(), {}
-    for schema, channel, message in RecordStream(path).messages():
-        if channel.topic in topics:
-            decoder = decoders.get(schema.id) or decoders.setdefault(
-                schema.id, factory.decoder_for(channel.message_encoding, schema))
-            yield channel.topic, decoder(message.data)
-
-
 def ticks_recorded(path) -> int:
     try:
-        return sum(1 for _ in decoded(path, {"/lta/sim/ground_truth"}))
+        stats = read_contents(path).topics.get("/lta/sim/ground_truth")
     except FileNotFoundError:
         return 0
+    return stats.count if stats else 0
 
 
 def ros_rollout(tmp_path, steps: int) -> tuple[dict[int, np.ndarray], dict[int, int]]:
@@ -87,9 +78,10 @@ def ros_rollout(tmp_path, steps: int) -> tuple[dict[int, np.ndarray], dict[int, 
         out = run.communicate(timeout=60)[0]
     assert run.returncode == 0, out
     positions, gaits = {}, {}
-    for topic, msg in decoded(record, {"/lta/sim/ground_truth", "/lta/gait_reference"}):
+    for channel, _, msg in RecordStream(record).decoded({"/lta/sim/ground_truth", "/lta/gait_reference"}):
+        topic = channel.topic
         # The recorder may join a few ticks late: ticks are matched by their stamps.
-        k = int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / 0.01))
+        k = int(round(conversions.seconds(msg.header.stamp) / 0.01))
         if topic == "/lta/sim/ground_truth":
             p = msg.base_pose.position
             positions[k] = np.array([p.x, p.y, p.z])

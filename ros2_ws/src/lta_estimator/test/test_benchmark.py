@@ -1,44 +1,11 @@
-import re
-import sys
-from pathlib import Path
-
 import numpy as np
 from mcap_ros2.writer import Writer
 
+from lta_bringup.msg_definitions import full_definition
 from lta_estimator import benchmark
 from lta_estimator.estimator import EstimatorParams
 from lta_estimator.noise import add_sensor_noise
 from lta_sim.constants import CONTROL_DT
-
-PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-              "int32", "uint32", "int64", "uint64", "string", "wstring"}
-
-
-def _definition(package: str, name: str) -> str:
-    """ros2msg text of package/name from the installed .msg files, dependencies appended."""
-    order, seen = [], set()
-
-    def visit(pkg, msg):
-        if (pkg, msg) in seen:
-            return
-        seen.add((pkg, msg))
-        text = (Path(sys.prefix) / "share" / pkg / "msg" / f"{msg}.msg").read_text()
-        order.append((pkg, msg, text))
-        for line in text.splitlines():
-            fields = line.split("#")[0].split()
-            if len(fields) < 2 or "=" in fields[1]:
-                continue
-            base = re.sub(r"\[.*", "", fields[0])
-            if base not in PRIMITIVES:
-                dep = base.split("/") if "/" in base else [pkg, base]
-                visit("std_msgs" if base == "Header" else dep[0], dep[-1])
-
-    visit(package, name)
-    parts = [order[0][2]]
-    for pkg, msg, text in order[1:]:
-        parts.append(f"{'=' * 80}\nMSG: {pkg}/{msg}\n{text}")
-    return "\n".join(parts)
-
 
 def test_simulated_motions_are_estimated_within_bounds():
     scores, ms = benchmark.simulate(seconds=3.0, robots=1, seed=1, noise_scale=1.0)
@@ -63,7 +30,7 @@ def test_mcap_recording_is_read_and_replayed(tmp_path, motion):
     with open(path, "wb") as f:
         writer = Writer(f)
         sensor_schema, truth_schema = (
-            writer.register_msgdef(f"lta_msgs/msg/{name}", _definition("lta_msgs", name))
+            writer.register_msgdef(f"lta_msgs/msg/{name}", full_definition(f"lta_msgs/msg/{name}"))
             for name in ("SensorState", "SimGroundTruth")
         )
         for k in range(ticks + 1):

@@ -1,8 +1,5 @@
-import os
-
 import mujoco
 import numpy as np
-import pybullet_data
 
 from lta_estimator.kinematics import (
     foot_positions,
@@ -20,6 +17,7 @@ from lta_sim.constants import (
     THIGH_OFFSET_Y,
     URDF_JOINT_NAMES,
 )
+from lta_sim.model import A1_URDF
 
 RNG = np.random.default_rng(0)
 Q = NOMINAL_Q + 0.3 * RNG.standard_normal((8, 12))
@@ -41,7 +39,7 @@ def test_positive_thigh_angle_moves_the_foot_backward():
 
 
 def test_matches_the_urdf_through_mujoco():
-    model = mujoco.MjModel.from_xml_path(os.path.join(pybullet_data.getDataPath(), "a1/a1.urdf"))
+    model = mujoco.MjModel.from_xml_path(A1_URDF)
     data = mujoco.MjData(model)
     for q in Q[:3]:
         for j, name in enumerate(URDF_JOINT_NAMES):

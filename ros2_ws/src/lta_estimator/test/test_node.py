@@ -12,7 +12,7 @@ from lta_msgs.msg import RobotState, SensorState  # noqa: E402
 
 from lta_estimator.node import RELIABLE, EstimatorNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.testing import in_process, spin_until, wait_for_subscribers  # noqa: E402
+from lta_sim.testing import in_process, spin_until, wire  # noqa: E402
 
 
 def standing_sensor(k: int) -> SensorState:
@@ -26,10 +26,8 @@ def standing_sensor(k: int) -> SensorState:
 
 def test_standing_estimate_becomes_valid_and_nan_input_is_contained():
     with in_process(EstimatorNode) as (executor, probe, _):
-        states: list[RobotState] = []
-        probe.create_subscription(RobotState, "/lta/robot_state", states.append, RELIABLE)
-        pub = probe.create_publisher(SensorState, "/lta/sensor_state", RELIABLE)
-        wait_for_subscribers(executor, pub)
+        states, pub = wire(executor, probe, RELIABLE, (RobotState, "/lta/robot_state"),
+                           (SensorState, "/lta/sensor_state"))
         for k in range(150):
             pub.publish(standing_sensor(k))
             spin_until(executor, lambda: len(states) > k)

@@ -15,7 +15,7 @@ from lta_policies.gait_selector_node import GaitSelectorNode  # noqa: E402
 from lta_policies.locomotion_node import RELIABLE, LocomotionPolicyNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
 from lta_sim.node_runtime import NodeConfigError  # noqa: E402
-from lta_sim.testing import in_process, spin_for, spin_until, wait_for_subscribers  # noqa: E402
+from lta_sim.testing import in_process, spin_for, spin_until, wire  # noqa: E402
 
 
 def test_froude_rule_stands_trots_and_runs():
@@ -36,15 +36,10 @@ def state_at(k: int) -> RobotState:
 
 def test_override_wins_and_auto_releases_it():
     with in_process(GaitSelectorNode) as (executor, probe, selector):
-        got: list[GaitCommand] = []
-        probe.create_subscription(GaitCommand, "/lta/gait_command", got.append, RELIABLE)
-        pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
-        pub_override = probe.create_publisher(GaitCommand, "/lta/gait_override", RELIABLE)
-        pub_cmd = probe.create_publisher(Twist, "/cmd_vel", RELIABLE)
-        wait_for_subscribers(executor, pub_state, pub_override, pub_cmd)
-        cmd = Twist()
-        cmd.linear.x = 0.5
-        pub_cmd.publish(cmd)
+        got, pub_state, pub_override, pub_cmd = wire(
+            executor, probe, RELIABLE, (GaitCommand, "/lta/gait_command"), (RobotState, "/lta/robot_state"),
+            (GaitCommand, "/lta/gait_override"), (Twist, "/cmd_vel"))
+        pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
         spin_for(executor, 10)
         for k, override in enumerate([None, BOUND, None, GaitCommand.AUTO]):
             if override is not None:
@@ -67,11 +62,8 @@ def test_learned_selector_refuses_without_a_checkpoint():
 
 def test_policy_answers_each_tick_once_both_inputs_arrived_in_either_order():
     with in_process(LocomotionPolicyNode) as (executor, probe, policy):
-        commands: list[JointCommand] = []
-        probe.create_subscription(JointCommand, "/lta/joint_command", commands.append, RELIABLE)
-        pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
-        pub_ref = probe.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
-        wait_for_subscribers(executor, pub_state, pub_ref)
+        commands, pub_state, pub_ref = wire(executor, probe, RELIABLE, (JointCommand, "/lta/joint_command"),
+                                            (RobotState, "/lta/robot_state"), (GaitReference, "/lta/gait_reference"))
         for k in range(4):
             ref = GaitReference(contact_ref=[True] * 4)
             ref.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
@@ -94,18 +86,11 @@ def test_selector_rejects_bad_commands_and_times_out_to_zero(monkeypatch):
 
     monkeypatch.setattr(VelocityCommand, "TWIST_TIMEOUT_S", 0.2)
     with in_process(GaitSelectorNode) as (executor, probe, selector):
-        got: list[GaitCommand] = []
-        probe.create_subscription(GaitCommand, "/lta/gait_command", got.append, RELIABLE)
-        pub_state = probe.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
-        pub_cmd = probe.create_publisher(Twist, "/cmd_vel", RELIABLE)
-        pub_override = probe.create_publisher(GaitCommand, "/lta/gait_override", RELIABLE)
-        wait_for_subscribers(executor, pub_state, pub_cmd, pub_override)
-        cmd = Twist()
-        cmd.linear.x = 0.5
-        pub_cmd.publish(cmd)
-        bad = Twist()
-        bad.linear.x = float("nan")
-        pub_cmd.publish(bad)                       # rejected: 0.5 holds
+        got, pub_state, pub_cmd, pub_override = wire(
+            executor, probe, RELIABLE, (GaitCommand, "/lta/gait_command"), (RobotState, "/lta/robot_state"),
+            (Twist, "/cmd_vel"), (GaitCommand, "/lta/gait_override"))
+        pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
+        pub_cmd.publish(conversions.twist_msg(float("nan"), 0.0, 0.0))  # rejected: 0.5 holds
         pub_override.publish(GaitCommand(gait=42))  # rejected: no override
         spin_for(executor, 10)
         pub_state.publish(state_at(0))

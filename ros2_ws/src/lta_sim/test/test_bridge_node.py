@@ -14,12 +14,11 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.node_runtime import READY_LINE  # noqa: E402
+from lta_sim.node_runtime import READY_LINE, reliable_qos  # noqa: E402
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE = reliable_qos()
 
 
 class Bridge:
