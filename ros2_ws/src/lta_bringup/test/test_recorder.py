@@ -109,7 +109,12 @@ def test_a_killed_recorder_leaves_its_flushed_chunks_readable(tmp_path, ros_node
     path = tmp_path / "crash.mcap"
     recorder = start_recorder(path, flush_period=0.2)
     publish(ros_node, 100, period_s=0.01)
-    time.sleep(0.5)  # > flush_period: everything published is flushed to the file
+    # The recorder flushes every flush_period; a loaded machine may take longer than one period
+    # to deliver everything, so wait for the file to hold it all, then kill.
+    deadline = time.monotonic() + 20
+    while path.stat().st_size == 0 or read_contents(path).message_count < 100 * len(TYPES):
+        assert time.monotonic() < deadline, "the recorder never flushed what was published"
+        time.sleep(0.1)
     os.killpg(recorder.pid, signal.SIGKILL)
     recorder.wait(timeout=10)
     contents = read_contents(path)

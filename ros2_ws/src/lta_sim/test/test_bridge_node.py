@@ -21,6 +21,15 @@ from lta_sim.node_runtime import READY_LINE, reliable_qos  # noqa: E402
 RELIABLE = reliable_qos()
 
 
+def wait_until(predicate, timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
 class Bridge:
     """The bridge in a subprocess, its output collected line by line."""
 
@@ -44,12 +53,7 @@ class Bridge:
         assert self.ready.wait(60), "\n".join(self.lines)
 
     def wait_for_line(self, needle: str, timeout: float = 10.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if any(needle in line for line in self.lines):
-                return True
-            time.sleep(0.02)
-        return False
+        return wait_until(lambda: any(needle in line for line in self.lines), timeout)
 
     def stop(self) -> None:
         if self.proc.poll() is None:
@@ -110,37 +114,40 @@ def in_damping(bridge: Bridge) -> bool:
 
 
 def test_realtime_watchdog_trips_and_recovers(ros_node):
-    bridge = Bridge(mode="realtime", watchdog_timeout=0.05)
+    bridge = Bridge(mode="realtime", watchdog_timeout=0.1)
     pub = ros_node.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+    commanding = threading.Event()
+    done = threading.Event()
+
+    def publish_while_commanding() -> None:  # 100 Hz, like the π_L node
+        while not done.is_set():
+            if commanding.is_set():
+                pub.publish(conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, 0.0))
+            time.sleep(0.01)
+
+    def trips() -> int:
+        return sum("damping mode" in line and "leaving" not in line for line in bridge.lines)
+
+    def recoveries() -> int:
+        return sum("leaving damping mode" in line for line in bridge.lines)
+
+    publisher = threading.Thread(target=publish_while_commanding, daemon=True)
     try:
         bridge.wait_ready()
-
-        def command_for(seconds: float) -> None:
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
-                pub.publish(conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, 0.0))
-                time.sleep(0.01)
-
-        def trips() -> int:
-            return sum("damping mode" in line and "leaving" not in line for line in bridge.lines)
-
-        def recoveries() -> int:
-            return sum("leaving damping mode" in line for line in bridge.lines)
-
         assert bridge.wait_for_line("damping mode")  # no command yet: damping from the start
         spin_until(ros_node, lambda: pub.get_subscription_count() > 0)
-        # Counts can grow past one trip per pause on a loaded machine (a late publisher loop is a
-        # real 50 ms gap), so the test checks the order of events, not exact counts.
-        command_for(0.5)
-        assert recoveries() >= 1 and not in_damping(bridge)
-        trips_before = trips()
-        time.sleep(0.5)  # commands stop
-        assert trips() > trips_before and in_damping(bridge)
-        recoveries_before = recoveries()
-        command_for(0.3)
-        assert recoveries() > recoveries_before
-        assert not in_damping(bridge)
+        publisher.start()
+        # A loaded machine can wake the publisher late enough to trip the watchdog for real, and
+        # the bridge's lines arrive through a pipe: each step waits for the event, never samples.
+        for _ in range(2):
+            recoveries_before = recoveries()
+            commanding.set()
+            assert wait_until(lambda: recoveries() > recoveries_before and not in_damping(bridge)), bridge.lines
+            trips_before = trips()
+            commanding.clear()
+            assert wait_until(lambda: trips() > trips_before and in_damping(bridge)), bridge.lines
     finally:
+        done.set()
         bridge.stop()
 
 
