@@ -277,7 +277,10 @@ class MujocoBackend(Backend):
         rot = quat_to_matrix(qpos[:, 3:7])                    # world <- body
         lin_vel = qvel[:, 0:3]
         gravity_body = rot[:, 2, :]                           # world z in the body frame
-        base_height = qpos[:, 2] - self.terrain.height(qpos[:, 0], qpos[:, 1])
+        feet = s[:, ix.foot_position].reshape(n, C.NUM_LEGS, 3)
+        # The ground the legs stand on, not the point below the base: over a bump the base is
+        # as high above the robot's ground as anywhere (and it is the estimator's z_B).
+        base_height = qpos[:, 2] - self.terrain.height(feet[..., 0], feet[..., 1]).mean(axis=1)
         tilt = np.arccos(np.clip(gravity_body[:, 2], -1.0, 1.0))
         foot_force = s[:, ix.foot_force]
         sensors = SensorData(
@@ -296,12 +299,13 @@ class MujocoBackend(Backend):
             base_angular_velocity=qvel[:, 3:6],     # a free joint's is in the body frame
             gravity_body=gravity_body,
             base_height=base_height,
-            foot_position=s[:, ix.foot_position].reshape(n, C.NUM_LEGS, 3),
+            foot_position=feet,
             foot_velocity=s[:, ix.foot_velocity].reshape(n, C.NUM_LEGS, 3),
             foot_contact=foot_force > CONTACT_FORCE_THRESHOLD,
             qpos=qpos,
             qvel=qvel,
-            fallen=(base_height < C.FALL_MIN_BASE_HEIGHT) | (tilt > C.FALL_MAX_TILT),
+            fallen=((base_height < C.FALL_MIN_BASE_HEIGHT) | (tilt > C.FALL_MAX_TILT)
+                    | (s[:, ix.trunk_force][:, 0] > 0.0)),
             time=state[:, 0],
         )
         return sensors, truth

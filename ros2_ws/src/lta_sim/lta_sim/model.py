@@ -38,6 +38,7 @@ CONTACT_SETS = ("feet_trunk", "legs", "all")
 # Supplementary Table 4: mu_fric = clip(0.6 + 0.5 N(0, 1), 0.4, 1); 0.6 is its centre.
 FOOT_FRICTION = 0.6
 FOOT_SITE_MARGIN = 0.005    # touch site radius beyond the foot sphere, to hold the contact point
+TRUNK_SITE_MARGIN = 0.005   # touch site half-size beyond the trunk box, likewise
 # MuJoCo's friction constraints are soft: at the default impratio 1 a foot under a steady
 # sideways load creeps, and the A1 in its nominal pose slides down and sits within ~2 s even at
 # friction 1. impratio 100 (as in MuJoCo Menagerie's A1) makes static friction hold; measured
@@ -61,6 +62,7 @@ class ModelIndex:
     gyro: slice                 # sensordata slices:
     accelerometer: slice
     tau: slice                  # 12 actuator forces, after clipping
+    trunk_force: slice          # 1 touch sensor: the trunk on the terrain
     foot_force: slice           # 4 touch sensors
     foot_position: slice        # 4 x 3 world frame
     foot_velocity: slice        # 4 x 3 world frame
@@ -149,6 +151,13 @@ def _add_sites_and_sensors(spec: mujoco.MjSpec) -> None:
                                         size=[C.FOOT_RADIUS + FOOT_SITE_MARGIN, 0, 0],
                                         rgba=[0, 0, 0, 0])
         sites.append(site.name)
+    # The trunk's collision box, a little larger: its touch sensor tells a fall onto a bump.
+    trunk = spec.body(C.URDF_BASE_LINK)
+    box = next(g for g in trunk.geoms if g.contype or g.conaffinity)
+    trunk.add_site(name="trunk", type=mujoco.mjtGeom.mjGEOM_BOX, pos=box.pos,
+                   size=np.asarray(box.size) + TRUNK_SITE_MARGIN, rgba=[0, 0, 0, 0])
+    spec.add_sensor(name="trunk_force", type=mujoco.mjtSensor.mjSENS_TOUCH,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname="trunk")
     for kind, sensor in (("force", mujoco.mjtSensor.mjSENS_TOUCH),
                          ("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
                          ("vel", mujoco.mjtSensor.mjSENS_FRAMELINVEL)):
@@ -196,6 +205,7 @@ def model_index(model: mujoco.MjModel) -> ModelIndex:
         gyro=span("gyro", 1),
         accelerometer=span("accelerometer", 1),
         tau=span(f"{C.JOINT_NAMES[0]}_tau", C.NUM_JOINTS),
+        trunk_force=span("trunk_force", 1),
         foot_force=span(f"{first_leg}_foot_force", C.NUM_LEGS),
         foot_position=span(f"{first_leg}_foot_pos", C.NUM_LEGS),
         foot_velocity=span(f"{first_leg}_foot_vel", C.NUM_LEGS),

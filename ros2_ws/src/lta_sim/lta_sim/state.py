@@ -33,11 +33,11 @@ class GroundTruth:
     base_linear_velocity_body: np.ndarray  # (N, 3) body frame [m/s]
     base_angular_velocity: np.ndarray   # (N, 3) body frame [rad/s]
     gravity_body: np.ndarray        # (N, 3) unit world z axis in the body frame
-    base_height: np.ndarray         # (N,) above the terrain directly below the base [m]
+    base_height: np.ndarray         # (N,) above the mean terrain height under the feet [m]
     foot_position: np.ndarray       # (N, 4, 3) world frame [m]
     foot_velocity: np.ndarray       # (N, 4, 3) world frame [m/s]
     foot_contact: np.ndarray        # (N, 4) bool
     qpos: np.ndarray                # (N, nq) MuJoCo qpos
     qvel: np.ndarray                # (N, nv) MuJoCo qvel
-    fallen: np.ndarray              # (N,) bool, base too low or too tilted
+    fallen: np.ndarray              # (N,) bool, base too low or too tilted, or trunk on the ground
     time: np.ndarray                # (N,) simulated time since reset [s]

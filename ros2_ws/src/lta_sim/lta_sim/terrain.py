@@ -6,8 +6,10 @@ can be spawned on the surface and its base height above the terrain computed for
 at once. ``add_to_spec`` puts the terrain into a ``mujoco.MjSpec``.
 
 The terrains are the paper's: fractal noise with maximum heights 0, 0.06, 0.13 and 0.20 m
-(h0..h3, Figure 2 caption; 4 octaves, lacunarity 2, gain 0.25 as in the authors' RaiSim height
-map) and 0.05 m rectangular steps (Figure 3c).
+(h0..h3, Figure 2 caption) laid as the authors do in RaiSim (ihcr/learning_to_adapt): Perlin
+fBm of 4 octaves, lacunarity 2, gain 0.25, base frequency 3 /m, shifted down by half its range
+onto a ground plane, so only its upper half shows: bumps on flat ground. And 0.05 m
+rectangular steps (Figure 3c).
 """
 
 from __future__ import annotations
@@ -23,9 +25,10 @@ FRACTAL_MAX_HEIGHT = {"h1": 0.06, "h2": 0.13, "h3": 0.20}   # [m], paper Figure 
 FRACTAL_OCTAVES = 4
 FRACTAL_LACUNARITY = 2.0
 FRACTAL_GAIN = 0.25
-# Not given by the paper: the coarsest octave's spatial frequency. 1 cycle/m makes bumps about
-# as long as the robot, and the finest octave (8 cycles/m) still spans 2.5 grid cells.
-FRACTAL_BASE_FREQUENCY = 1.0    # [1/m]
+# The authors' rough-terrain runs use RaiSim frequency 3 (their demo script, and the terr_freq
+# column of their Figure 4 files); RaiSim's noise lattice is in metres, so 3 cycles/m. The
+# footholds in their Figure 4 rough-terrain file are flat ground half the time, as here.
+FRACTAL_BASE_FREQUENCY = 3.0    # [1/m]
 
 # Figure 3c: 0.05 m rectangular steps. Read from the authors' data for that figure: the feet
 # rise 0.05 m and come down again about every 0.8 m of travel, so the steps are bars across
@@ -168,9 +171,10 @@ def fractal_heights(
     gain: float = FRACTAL_GAIN,
     base_frequency: float = FRACTAL_BASE_FREQUENCY,
 ) -> np.ndarray:
-    """An (n, n) grid of fractal (fBm) Perlin noise over a square of side ``extent`` [m],
-    shifted and scaled to span exactly [0, max_height]. Octave k has frequency
-    base_frequency * lacunarity**k and amplitude gain**k."""
+    """An (n, n) grid of fractal (fBm) Perlin noise over a square of side ``extent`` [m]: the
+    part above the noise's mid-level, scaled so the highest point is ``max_height``; the rest
+    is flat ground at 0. Octave k has frequency base_frequency * lacunarity**k and amplitude
+    gain**k."""
     rng = np.random.default_rng(seed)
     coords = np.linspace(0.0, extent, n)
     x, y = np.meshgrid(coords, coords)      # rows along y, columns along x
@@ -181,8 +185,9 @@ def fractal_heights(
         # lattices apart, else every metre would be a line of one height.
         dx, dy = rng.uniform(0.0, 1.0, 2)
         total += gain**k * _perlin(x * f + dx, y * f + dy, rng)
-    total -= total.min()
-    return total * (max_height / total.max())
+    # Perlin noise is symmetric about 0, its mid-level: the authors' heightOffset of -zScale/2.
+    bumps = np.maximum(total, 0.0)
+    return bumps * (max_height / bumps.max())
 
 
 def _perlin(x: np.ndarray, y: np.ndarray, rng: np.random.Generator) -> np.ndarray:

@@ -58,7 +58,9 @@ def test_spawn_puts_the_feet_on_the_terrain(terrain):
     np.testing.assert_allclose(gap.min(axis=1), 0.0, atol=1e-9)   # the lowest foot touches
     assert np.all(gap > -1e-9)                                      # none sinks in
     np.testing.assert_allclose(truth.base_position[:, :2], xy)
-    for _ in range(SEC // 2):
+    # A clean start: nothing launched or sunk in. (Left standing passively on bumps, the soft
+    # PD sags and the robot tips over within a second or so.)
+    for _ in range(SEC // 5):
         _, truth = backend.step(np.tile(C.NOMINAL_Q, (4, 1)))
     assert not truth.fallen.any()
 
@@ -178,3 +180,21 @@ def test_unknown_terrain_and_wrong_target_shape_raise():
         MujocoBackend(terrain="lava")
     with pytest.raises(ValueError, match="q_target"):
         MujocoBackend(num_envs=2).step(C.NOMINAL_Q)
+
+
+def test_a_fall_is_judged_from_the_ground_under_the_feet_and_the_trunk_touching_it():
+    backend = MujocoBackend(num_envs=2, terrain="h3", seed=7)
+    terrain = backend.terrain
+    row, col = np.unravel_index(np.argmax(terrain.heights), terrain.heights.shape)
+    peak_xy = np.array([col, row]) * 2 * terrain.half_size / (terrain.heights.shape[0] - 1) - terrain.half_size
+    peak = terrain.height(*peak_xy)
+    assert peak == pytest.approx(0.2)
+    crouch = np.tile([0.0, 1.2, -2.4], C.NUM_LEGS)    # base about 0.15 m above the feet
+    _, truth = backend.reset(base_xy=np.tile(peak_xy, (2, 1)), q=np.stack([C.NOMINAL_Q, crouch]))
+    # Standing astride the bump, the base is far less than its standing height above the bump's
+    # top, but as high as ever above the ground the feet stand on. Crouched onto the bump, the
+    # base is still above FALL_MIN_BASE_HEIGHT, but the trunk rests on the bump: a fall.
+    assert truth.base_position[0, 2] - peak < 0.2 and truth.base_height[0] > 0.25
+    assert truth.base_height[1] > C.FALL_MIN_BASE_HEIGHT
+    assert np.all(np.arccos(truth.gravity_body[:, 2]) < 0.1)
+    assert list(truth.fallen) == [False, True]

@@ -59,7 +59,7 @@ def test_free_base_imu_and_sensor_layout(model):
     assert model.site("imu").bodyid[0] == model.body(C.URDF_BASE_LINK).id
     index = model_index(model)
     sizes = {name: s.stop - s.start for name, s in vars(index).items() if isinstance(s, slice)}
-    assert sizes == {"gyro": 3, "accelerometer": 3, "tau": 12, "foot_force": 4,
+    assert sizes == {"gyro": 3, "accelerometer": 3, "tau": 12, "trunk_force": 1, "foot_force": 4,
                      "foot_position": 12, "foot_velocity": 12}
     assert model.opt.timestep == C.PHYSICS_DT
 

@@ -51,6 +51,7 @@ def test_fractal_is_rough_not_a_single_slope():
     rise_over_10cm = np.abs(np.diff(h[:, ::2], axis=1))       # grid step 0.05 m
     assert rise_over_10cm.max() > 0.01                           # bumps, at robot scale
     assert np.std(h) > 0.1 * FRACTAL_MAX_HEIGHT["h3"]
+    assert 0.3 < np.mean(h == 0.0) < 0.7   # bumps on flat ground, as the authors' terrains
 
 
 @pytest.mark.parametrize("name", ["h2", "steps", "low_friction"])
