@@ -26,7 +26,7 @@ def check_node(executor, probe, bgs):
         (RobotState, "/lta/robot_state"), (GaitCommand, "/lta/gait_command"), (Twist, "/cmd_vel"))
     pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
     pub_gait.publish(GaitCommand(gait=TROT, source=GaitCommand.SOURCE_OVERRIDE))
-    spin_for(executor, 20)
+    spin_until(executor, lambda: bgs.gait_request == TROT and bgs.command.latest[0] == 0.5)
     ticks = 200
     for k in range(ticks):
         state = RobotState(base_height=constants.NOMINAL_BASE_HEIGHT, valid=True)

@@ -40,11 +40,12 @@ def test_override_wins_and_auto_releases_it():
             executor, probe, RELIABLE, (GaitCommand, "/lta/gait_command"), (RobotState, "/lta/robot_state"),
             (GaitCommand, "/lta/gait_override"), (Twist, "/cmd_vel"))
         pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
-        spin_for(executor, 10)
+        spin_until(executor, lambda: selector.command.latest[0] == 0.5)
         for k, override in enumerate([None, BOUND, None, GaitCommand.AUTO]):
             if override is not None:
                 pub_override.publish(GaitCommand(gait=override))
-                spin_for(executor, 10)
+                held = None if override == GaitCommand.AUTO else override
+                spin_until(executor, lambda: selector.override == held)
             pub_state.publish(state_at(k))
             spin_until(executor, lambda: len(got) > k)
         assert [g.gait for g in got] == [TROT, BOUND, BOUND, TROT]
@@ -92,7 +93,7 @@ def test_selector_rejects_bad_commands_and_times_out_to_zero(monkeypatch):
         pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
         pub_cmd.publish(conversions.twist_msg(float("nan"), 0.0, 0.0))  # rejected: 0.5 holds
         pub_override.publish(GaitCommand(gait=42))  # rejected: no override
-        spin_for(executor, 10)
+        spin_until(executor, lambda: selector.command.latest[0] == 0.5)
         pub_state.publish(state_at(0))
         spin_until(executor, lambda: len(got) > 0)
         assert got[0].gait == TROT and list(got[0].velocity_command) == [0.5, 0.0, 0.0]
