@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from lta_sim import constants
+from lta_sim.state import hold_rows
 
 from lta_bgs import footholds, transitions
 from lta_bgs.gaits import DUTY, NUM_GAITS, OFFSETS, PERIOD, STAND
@@ -112,6 +113,11 @@ def _batch(x, shape: tuple[int, ...], name: str, dtype=float) -> np.ndarray:
         raise ValueError(f"{name} has shape {np.shape(x)}, expected {shape}") from None
 
 
+# What the scheduler carries from one tick to the next, per robot.
+_STATE = ("_gait", "_target", "_requested", "_in_transition", "_counter", "_length", "_delta",
+          "_clock", "_v_cmd", "_prev_contact", "_foot_xy", "_swing_start")
+
+
 class GaitScheduler:
     """Batched BGS core; see the module docstring for what one ``step`` does."""
 
@@ -165,14 +171,21 @@ class GaitScheduler:
             array[ids] = value
             setattr(self, name, array)
 
-    def step(self, v_cmd, gait_request, v_body, omega_body, base_height) -> GaitOutput:
+    def step(self, v_cmd, gait_request, v_body, omega_body, base_height, active=None) -> GaitOutput:
         """Advance one tick of dt.
 
         v_cmd (N, 3) = [vx, vy, wz] commanded in the base frame; gait_request (N,) gait ids;
         v_body, omega_body (N, 3) estimated base velocities in the base frame (roll and pitch are
         taken as small, so they serve as the yaw-frame velocities); base_height (N,) [m].
-        Arrays broadcast to these shapes.
+        Arrays broadcast to these shapes. ``active`` (N,) bool: only these robots advance; the
+        output's other rows are to be discarded (a training env's first tick after a reset).
         """
+        if active is not None:
+            arrays = [(self, name) for name in _STATE]
+            saved = [getattr(self, name).copy() for name in _STATE]
+            out = self.step(v_cmd, gait_request, v_body, omega_body, base_height)
+            hold_rows(arrays, ~np.asarray(active, dtype=bool), saved)
+            return out
         n, p = self.num_envs, self.params
         cmd, cmd_rejected, cmd_clamped = check_command(
             _batch(v_cmd, (n, 3), "v_cmd"), self._v_cmd, self._max_command)

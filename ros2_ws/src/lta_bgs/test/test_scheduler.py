@@ -344,3 +344,28 @@ def test_params_are_checked():
         BGSParams(max_command=(1.0, -1.0, 1.0))
     with pytest.raises(ValueError, match="v_cmd has shape"):
         GaitScheduler(2, DT).step(np.zeros((3, 3)), 0, np.zeros(3), np.zeros(3), Z_NOM)
+
+
+def test_a_masked_step_advances_only_the_active_robots():
+    n = 5   # not NUM_GAITS, so the per-robot arrays are told apart by their first axis
+    masked, plain = GaitScheduler(n, DT), GaitScheduler(n, DT)
+    per_robot = {k for k, v in vars(masked).items() if isinstance(v, np.ndarray) and v.shape[:1] == (n,)}
+    from lta_bgs.scheduler import _STATE
+    assert per_robot == set(_STATE)   # the masked step holds every array a step carries over
+    gaits_ = np.array([TROT, RUN, BOUND, AMBLE, TROT])
+    v = np.tile([0.6, 0.0, 0.2], (n, 1))
+    for _ in range(30):
+        masked.step(v, gaits_, v, np.zeros((n, 3)), Z_NOM)
+        plain.step(v, gaits_, v, np.zeros((n, 3)), Z_NOM)
+    active = np.array([False, True, False, False, True])
+    extra = masked.step(v, gaits_, v, np.zeros((n, 3)), Z_NOM, active=active)
+    twin = GaitScheduler(n, DT)   # a scheduler that took the extra tick for everyone
+    for _ in range(31):
+        expected = twin.step(v, gaits_, v, np.zeros((n, 3)), Z_NOM)
+    np.testing.assert_array_equal(extra.phase[active], expected.phase[active])
+    for _ in range(10):
+        a = masked.step(v, gaits_, v, np.zeros((n, 3)), Z_NOM)
+        b = plain.step(v, gaits_, v, np.zeros((n, 3)), Z_NOM)
+        c = twin.step(v, gaits_, v, np.zeros((n, 3)), Z_NOM)
+    np.testing.assert_array_equal(a.beta_L[~active], b.beta_L[~active])
+    np.testing.assert_array_equal(a.beta_L[active], c.beta_L[active])

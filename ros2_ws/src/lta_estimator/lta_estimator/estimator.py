@@ -30,7 +30,7 @@ from lta_estimator.orientation import MahonyFilter, OrientationParams
 from lta_sim.rotations import cross, quat_to_matrix
 from lta_estimator.velocity_kf import VelocityKF, VelocityKFParams
 from lta_sim.constants import CONTROL_DT, FOOT_RADIUS, GRAVITY, NOMINAL_BASE_HEIGHT, NOMINAL_Q
-from lta_sim.state import SensorData
+from lta_sim.state import SensorData, hold_rows
 
 # Names and sizes of s, in the paper's order; slices of the (N, 50) vector follow it.
 STATE_LAYOUT = (
@@ -118,12 +118,20 @@ class StateEstimator:
         self._clear(mask)
 
     def update(
-        self, sensor: SensorData, contact_prior: np.ndarray | None = None
+        self, sensor: SensorData, contact_prior: np.ndarray | None = None, active: np.ndarray | None = None
     ) -> tuple[EstimatedState, EstimatorDiagnostics]:
         """Estimate s from one sample of sigma.
 
         contact_prior: optional (N, 4) stance probability from a gait scheduler, in [0, 1].
+        active: optional (N,) bool: only these robots take the sample; the output's other rows
+        are to be discarded (a training env's first sample after a reset).
         """
+        if active is not None:
+            arrays = self._filter_state()
+            saved = [getattr(owner, name).copy() for owner, name in arrays]
+            out = self.update(sensor, contact_prior)
+            hold_rows(arrays, ~np.asarray(active, dtype=bool), saved)
+            return out
         values, bad_fields = _sanitise(sensor)
         bad_input = np.any(list(bad_fields.values()), axis=0)
         if contact_prior is not None:
@@ -159,6 +167,12 @@ class StateEstimator:
             valid=(self._ticks >= self.params.converge_ticks) & ~self._needs_start,
         )
         return state, diagnostics
+
+    def _filter_state(self) -> list[tuple[object, str]]:
+        """Every per-robot array the filters carry from one update to the next."""
+        return [(self.attitude, "quaternion"), (self.attitude, "bias"), (self.kf, "x"), (self.kf, "P"),
+                (self.contacts, "contact"), (self.contacts, "stance_ticks"),
+                (self, "_needs_start"), (self, "_ticks")]
 
     def _filter(
         self, values: dict[str, np.ndarray], good: np.ndarray, contact_prior: np.ndarray | None

@@ -153,3 +153,21 @@ def test_reset_marks_robots_invalid_until_converged(motion):
     estimator.reset(np.array([1]))
     estimate, _ = estimator.update(standing.sample(0.0)[0])
     assert estimate.valid.tolist() == [True, False]
+
+
+def test_a_masked_update_lets_only_the_active_robots_take_the_sample(motion):
+    batch = motion([[0.3, 0.0, 0.0], [0.0, 0.2, 0.0], [0.1, 0.0, 0.0]], feet_time=0.25)
+    rng = np.random.default_rng(4)
+    samples = [add_sensor_noise(batch.sample(k * DT)[0], rng) for k in range(40)]
+    masked, plain, twin = (StateEstimator(3, DT) for _ in range(3))
+    per_robot = {(id(owner), name) for owner in (masked, masked.attitude, masked.kf, masked.contacts)
+                 for name, v in vars(owner).items() if isinstance(v, np.ndarray) and v.shape[:1] == (3,)}
+    assert per_robot == {(id(owner), name) for owner, name in masked._filter_state()}
+    active = np.array([True, False, True])
+    for k, sensor in enumerate(samples):
+        if k == 20:   # one extra sample, taken by robots 0 and 2 only (and by the whole twin)
+            masked.update(sensor, active=active)
+            twin.update(sensor)
+        a, b, c = (est.update(sensor)[0].vector() for est in (masked, plain, twin))
+    np.testing.assert_array_equal(a[~active], b[~active])
+    np.testing.assert_array_equal(a[active], c[active])

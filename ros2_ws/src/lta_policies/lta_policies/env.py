@@ -29,7 +29,7 @@ from lta_policies.metrics import contact_error, stability_error, velocity_error
 from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation
 from lta_sim import constants as C
 from lta_sim.backend import MujocoBackend
-from lta_sim.state import GroundTruth, SensorData
+from lta_sim.state import GroundTruth, SensorData, merge_rows
 
 HIP_JOINTS = np.arange(0, C.NUM_JOINTS, 3)
 
@@ -173,6 +173,10 @@ class LocomotionEnv:
         done_ids = np.flatnonzero(done)
         if len(done_ids):
             self._reset(done_ids)
+            # The new episode's first observation: the estimator and the scheduler take the
+            # spawn sample for the reset robots only.
+            self.state = merge_rows(done, self._estimate(active=done), self.state)
+            self.reference = merge_rows(done, self._schedule(active=done), self.reference)
         self.observations = self._observe()
         t5 = time.perf_counter()
         for key, dt in (("policy_io", t1 - t0), ("physics", t2 - t1), ("estimator", t3 - t2),
@@ -204,16 +208,16 @@ class LocomotionEnv:
     def _update_commands(self) -> None:
         self.v_cmd, self.gait = self.commands.update(self.time)
 
-    def _estimate(self) -> EstimatedState:
+    def _estimate(self, active: np.ndarray | None = None) -> EstimatedState:
         if self.cfg.variant == "no_se":
             return truth_state(self.sensor, self.truth)
         noisy = add_sensor_noise(self.sensor, self.rng, scale=self.cfg.randomization.sensor_noise_scale)
-        state, _ = self.estimator.update(noisy)
+        state, _ = self.estimator.update(noisy, active=active)
         return state
 
-    def _schedule(self):
+    def _schedule(self, active: np.ndarray | None = None):
         s = self.state
-        return self.scheduler.step(self.v_cmd, self.gait, s.v_body, s.omega_body, s.base_height)
+        return self.scheduler.step(self.v_cmd, self.gait, s.v_body, s.omega_body, s.base_height, active=active)
 
     def _observe(self) -> TensorDict:
         policy_obs = locomotion_observation(self.reference.beta_L, self.state.vector(), self.v_cmd, self.cfg.variant)

@@ -35,6 +35,27 @@ def test_episodes_time_out_and_reset():
     assert (env.episode_length_buf == 0).all()
 
 
+def test_a_new_episode_is_observed_from_its_spawn_not_from_the_last_episode():
+    from lta_bgs.gaits import TROT
+    from lta_policies.commands import Step
+    from lta_policies.observation import BETA_L_DIM
+
+    cfg = LocomotionEnvConfig(num_envs=2, threads=1, episode_seconds=1.05,
+                              script=(Step(0.0, 0.5, 0.0, 0.0, TROT),))
+    env = LocomotionEnv(cfg)
+    first = env.get_observations()["policy"][:, :BETA_L_DIM].numpy()
+    for _ in range(env.max_episode_length - 1):
+        env.step(torch.zeros(2, 12))
+    obs, _, done, _ = env.step(torch.zeros(2, 12))
+    assert done.all()
+    # 1.05 s is 2.6 trot cycles (0.4 s): the last episode's contacts are not a first tick's.
+    beta = obs["policy"][:, :BETA_L_DIM].numpy()
+    np.testing.assert_array_equal(beta[:, :4], first[:, :4])        # c_ref of a first tick
+    np.testing.assert_array_equal(beta[:, 12:], first[:, 12:])      # p_z
+    v_body = obs["policy"][:, BETA_L_DIM + 30:BETA_L_DIM + 33].numpy()    # s: v_B after 30 values
+    assert np.abs(v_body).max() < 0.1                               # at rest, as spawned
+
+
 def test_same_seed_same_rollout():
     def rollout():
         env = LocomotionEnv(LocomotionEnvConfig(num_envs=3, threads=1, seed=5))

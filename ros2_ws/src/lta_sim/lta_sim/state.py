@@ -6,6 +6,7 @@ Every field is shaped (N, ...) for N robots; a node uses N = 1. Orders as in
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,3 +42,26 @@ class GroundTruth:
     qvel: np.ndarray                # (N, nv) MuJoCo qvel
     fallen: np.ndarray              # (N,) bool, base too low or too tilted, or trunk on the ground
     time: np.ndarray                # (N,) simulated time since reset [s]
+
+
+def merge_rows(mask: np.ndarray, new, old):
+    """A dataclass of per-robot arrays (first axis N, nested dataclasses likewise): the rows of
+    ``new`` where ``mask`` (N,) is True, those of ``old`` elsewhere."""
+    values = {}
+    for f in dataclasses.fields(old):
+        a, b = getattr(new, f.name), getattr(old, f.name)
+        if dataclasses.is_dataclass(a):
+            values[f.name] = merge_rows(mask, a, b)
+        else:
+            a = np.asarray(a)
+            values[f.name] = np.where(mask.reshape(-1, *(1,) * (a.ndim - 1)), a, b)
+    return type(old)(**values)
+
+
+def hold_rows(arrays: list[tuple[object, str]], keep: np.ndarray, saved: list[np.ndarray]) -> None:
+    """Put back the rows ``keep`` (N,) of each ``getattr(owner, name)`` from ``saved``, in copies:
+    what a masked update uses to leave some robots as they were."""
+    for (owner, name), before in zip(arrays, saved):
+        array = getattr(owner, name).copy()
+        array[keep] = before[keep]
+        setattr(owner, name, array)
