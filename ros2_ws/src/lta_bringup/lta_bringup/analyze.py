@@ -78,12 +78,11 @@ def read_recording(path: Path) -> Recording:
     truth = [by_topic[TOPICS[0]][t] for t in ticks]
     sensor = [by_topic[TOPICS[1]][t] for t in ticks]
     ref = [by_topic[TOPICS[2]][t] for t in ticks]
-    command_times = np.array([c[0] for c in commands]) if commands else np.zeros(0)
-    v_cmd = np.zeros((len(ticks), 3))
-    for i, t in enumerate(ticks):
-        k = np.searchsorted(command_times, stamps_of_truth_log[t], side="right") - 1
-        if k >= 0:
-            v_cmd[i] = commands[k][1]
+    # Each tick's command: the last /cmd_vel logged before its ground truth (zero before any).
+    command_times = np.array([c[0] for c in commands], dtype=np.int64)
+    command_values = np.array([np.zeros(3)] + [c[1] for c in commands])
+    latest = np.searchsorted(command_times, [stamps_of_truth_log[t] for t in ticks], side="right")
+    v_cmd = command_values[latest]
     return Recording(
         t=np.array(ticks),
         position=np.array([vec(m.base_pose.position) for m in truth]),
