@@ -88,7 +88,9 @@ def main(argv: list[str] | None = None) -> int:
     if not config_path.is_file():
         parser.error(f"{args.run_dir} is not a training run (no config.json)")
     checkpoint = args.checkpoint or latest_checkpoint(args.run_dir)
-    if checkpoint is None or not checkpoint.is_file():
+    if args.checkpoint and not args.checkpoint.is_file():
+        parser.error(f"checkpoint {args.checkpoint} not found (give its path: RUN_DIR/model_N.pt)")
+    if checkpoint is None:
         parser.error(f"no checkpoint to ship in {args.run_dir}")
     config = json.loads(config_path.read_text())
     env_cfg = config["env"]
