@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from lta_sim import constants
-from lta_sim.state import hold_rows
+from lta_sim.state import advance_only
 
 from lta_bgs import footholds, transitions
 from lta_bgs.gaits import DUTY, NUM_GAITS, OFFSETS, PERIOD, STAND
@@ -181,11 +181,8 @@ class GaitScheduler:
         output's other rows are to be discarded (a training env's first tick after a reset).
         """
         if active is not None:
-            arrays = [(self, name) for name in _STATE]
-            saved = [getattr(self, name).copy() for name in _STATE]
-            out = self.step(v_cmd, gait_request, v_body, omega_body, base_height)
-            hold_rows(arrays, ~np.asarray(active, dtype=bool), saved)
-            return out
+            return advance_only(active, [(self, name) for name in _STATE],
+                                lambda: self.step(v_cmd, gait_request, v_body, omega_body, base_height))
         n, p = self.num_envs, self.params
         cmd, cmd_rejected, cmd_clamped = check_command(
             _batch(v_cmd, (n, 3), "v_cmd"), self._v_cmd, self._max_command)

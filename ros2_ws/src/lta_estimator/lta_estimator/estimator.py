@@ -30,7 +30,7 @@ from lta_estimator.orientation import MahonyFilter, OrientationParams
 from lta_sim.rotations import cross, quat_to_matrix
 from lta_estimator.velocity_kf import VelocityKF, VelocityKFParams
 from lta_sim.constants import CONTROL_DT, FOOT_RADIUS, GRAVITY, NOMINAL_BASE_HEIGHT, NOMINAL_Q
-from lta_sim.state import SensorData, hold_rows
+from lta_sim.state import SensorData, advance_only
 
 # Names and sizes of s, in the paper's order; slices of the (N, 50) vector follow it.
 STATE_LAYOUT = (
@@ -127,11 +127,7 @@ class StateEstimator:
         are to be discarded (a training env's first sample after a reset).
         """
         if active is not None:
-            arrays = self._filter_state()
-            saved = [getattr(owner, name).copy() for owner, name in arrays]
-            out = self.update(sensor, contact_prior)
-            hold_rows(arrays, ~np.asarray(active, dtype=bool), saved)
-            return out
+            return advance_only(active, self._filter_state(), lambda: self.update(sensor, contact_prior))
         values, bad_fields = _sanitise(sensor)
         bad_input = np.any(list(bad_fields.values()), axis=0)
         if contact_prior is not None:

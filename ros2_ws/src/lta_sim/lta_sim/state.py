@@ -58,10 +58,15 @@ def merge_rows(mask: np.ndarray, new, old):
     return type(old)(**values)
 
 
-def hold_rows(arrays: list[tuple[object, str]], keep: np.ndarray, saved: list[np.ndarray]) -> None:
-    """Put back the rows ``keep`` (N,) of each ``getattr(owner, name)`` from ``saved``, in copies:
-    what a masked update uses to leave some robots as they were."""
+def advance_only(active: np.ndarray, arrays: list[tuple[object, str]], advance):
+    """Call ``advance()`` for every robot, then put back the rows of the robots not ``active``
+    (N,) in each per-robot state array ``getattr(owner, name)`` (into copies): a masked update.
+    Returns what ``advance`` returns; its rows for the inactive robots are to be discarded."""
+    saved = [getattr(owner, name).copy() for owner, name in arrays]
+    out = advance()
+    keep = ~np.asarray(active, dtype=bool)
     for (owner, name), before in zip(arrays, saved):
         array = getattr(owner, name).copy()
         array[keep] = before[keep]
         setattr(owner, name, array)
+    return out
