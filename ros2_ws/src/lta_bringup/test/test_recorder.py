@@ -20,6 +20,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from lta_bringup.bag import read_contents  # noqa: E402
 from lta_bringup.msg_values import as_plain, filled, message_class  # noqa: E402
 from lta_sim.node_runtime import READY_LINE  # noqa: E402
+from lta_sim.testing import wait_until  # noqa: E402
 
 TYPES = {
     "/lta/test/sensor_state": "lta_msgs/msg/SensorState",
@@ -111,10 +112,8 @@ def test_a_killed_recorder_leaves_its_flushed_chunks_readable(tmp_path, ros_node
     publish(ros_node, 100, period_s=0.01)
     # The recorder flushes every flush_period; a loaded machine may take longer than one period
     # to deliver everything, so wait for the file to hold it all, then kill.
-    deadline = time.monotonic() + 20
-    while path.stat().st_size == 0 or read_contents(path).message_count < 100 * len(TYPES):
-        assert time.monotonic() < deadline, "the recorder never flushed what was published"
-        time.sleep(0.1)
+    flushed = lambda: path.stat().st_size > 0 and read_contents(path).message_count >= 100 * len(TYPES)  # noqa: E731
+    assert wait_until(flushed, timeout=20, period=0.1), "the recorder never flushed what was published"
     os.killpg(recorder.pid, signal.SIGKILL)
     recorder.wait(timeout=10)
     contents = read_contents(path)

@@ -81,20 +81,19 @@ def yaw_of(quaternion: np.ndarray) -> np.ndarray:
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-def foot_clearance(truth: GroundTruth, terrain) -> np.ndarray:
+def foot_clearance(truth: GroundTruth) -> np.ndarray:
     """(N, 4) height of each foot's sole above the ground under it."""
-    feet = truth.foot_position
-    return feet[..., 2] - terrain.height(feet[..., 0], feet[..., 1]) - C.FOOT_RADIUS
+    return truth.foot_position[..., 2] - truth.foot_ground_height - C.FOOT_RADIUS
 
 
-def feet_in_yaw_frame(truth: GroundTruth, terrain) -> np.ndarray:
+def feet_in_yaw_frame(truth: GroundTruth) -> np.ndarray:
     """Feet as the BGS references them: x, y from the base in its yaw frame; z above the ground."""
     rel = truth.foot_position - truth.base_position[:, None, :]
     yaw = yaw_of(truth.base_quaternion)[:, None]
     c, s = np.cos(yaw), np.sin(yaw)
     x = c * rel[..., 0] + s * rel[..., 1]
     y = -s * rel[..., 0] + c * rel[..., 1]
-    return np.stack([x, y, foot_clearance(truth, terrain)], axis=-1)
+    return np.stack([x, y, foot_clearance(truth)], axis=-1)
 
 
 def truth_state(sensor: SensorData, truth: GroundTruth) -> EstimatedState:
@@ -225,7 +224,7 @@ class LocomotionEnv:
         privileged = np.concatenate([
             truth.base_linear_velocity_body, truth.base_angular_velocity, truth.gravity_body,
             truth.base_height[:, None], truth.foot_contact.astype(float),
-            foot_clearance(truth, self.backend.terrain),
+            foot_clearance(truth),
             self.reference.phase, (self.kp / C.KP)[:, None],
         ], axis=1)
         as_tensor = lambda a: torch.as_tensor(a, dtype=torch.float32, device=self.device)  # noqa: E731
@@ -237,7 +236,7 @@ class LocomotionEnv:
         q_dot = sensor.q_dot
         jerk = (q_dot - 2 * self.q_dot_history[1] + self.q_dot_history[0]) / self.dt ** 2
         self.q_dot_history = np.stack([self.q_dot_history[1], q_dot])
-        feet = feet_in_yaw_frame(truth, self.backend.terrain)
+        feet = feet_in_yaw_frame(truth)
         feet_ref = np.stack([ref.p_x, ref.p_y, ref.p_z], axis=-1)
         v_planar = np.concatenate([truth.base_linear_velocity_body[:, :2],
                                    truth.base_angular_velocity[:, 2:3]], axis=1)

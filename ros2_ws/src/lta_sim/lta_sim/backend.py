@@ -280,7 +280,8 @@ class MujocoBackend(Backend):
         feet = s[:, ix.foot_position].reshape(n, C.NUM_LEGS, 3)
         # The ground the legs stand on, not the point below the base: over a bump the base is
         # as high above the robot's ground as anywhere (and it is the estimator's z_B).
-        base_height = qpos[:, 2] - self.terrain.height(feet[..., 0], feet[..., 1]).mean(axis=1)
+        ground = self.terrain.height(feet[..., 0], feet[..., 1])
+        base_height = qpos[:, 2] - ground.mean(axis=1)
         tilt = np.arccos(np.clip(gravity_body[:, 2], -1.0, 1.0))
         foot_force = s[:, ix.foot_force]
         sensors = SensorData(
@@ -300,6 +301,7 @@ class MujocoBackend(Backend):
             gravity_body=gravity_body,
             base_height=base_height,
             foot_position=feet,
+            foot_ground_height=ground,
             foot_velocity=s[:, ix.foot_velocity].reshape(n, C.NUM_LEGS, 3),
             foot_contact=foot_force > CONTACT_FORCE_THRESHOLD,
             qpos=qpos,

@@ -36,6 +36,7 @@ class GroundTruth:
     gravity_body: np.ndarray        # (N, 3) unit world z axis in the body frame
     base_height: np.ndarray         # (N,) above the mean terrain height under the feet [m]
     foot_position: np.ndarray       # (N, 4, 3) world frame [m]
+    foot_ground_height: np.ndarray  # (N, 4) terrain height under each foot [m]
     foot_velocity: np.ndarray       # (N, 4, 3) world frame [m/s]
     foot_contact: np.ndarray        # (N, 4) bool
     qpos: np.ndarray                # (N, nq) MuJoCo qpos

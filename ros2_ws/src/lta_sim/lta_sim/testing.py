@@ -2,8 +2,20 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+
+
+def wait_until(predicate: Callable[[], object], timeout: float = 10.0, period: float = 0.01) -> bool:
+    """Poll ``predicate()`` every ``period`` s until it is true (True) or ``timeout`` s pass
+    (False): for what another process does, where no executor is spun."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(period)
+    return True
 
 
 @contextmanager

@@ -17,17 +17,9 @@ from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth  # noqa: E402
 
 from lta_sim import constants, conversions  # noqa: E402
 from lta_sim.node_runtime import READY_LINE, reliable_qos  # noqa: E402
+from lta_sim.testing import wait_until  # noqa: E402
 
 RELIABLE = reliable_qos()
-
-
-def wait_until(predicate, timeout: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.01)
-    return True
 
 
 class Bridge:
