@@ -1,15 +1,22 @@
 """Train LTA's policies with rsl_rl's PPO.
 
     python -m lta_policies.train locomotion --variant {bio,no_beta,no_se} [--envs N]
-        [--threads N] [--device cpu|cuda] [--iterations K] [--resume RUN_DIR | --init-from CKPT] [--seed S]
+        [--threads N] [--device cpu|cuda] [--precision fp32|bf16] [--iterations K]
+        [--resume RUN_DIR | --init-from CKPT] [--seed S]
 
 Runs write to runs/<policy>_<variant>_<date>_<time>/: TensorBoard logs, checkpoints
 (model_<it>.pt, actor, critic, optimiser and observation normalisers) every --save-interval
 iterations, and at the end the deployment weights actor.pt (actor + normaliser, loadable with
 lta_policies.ppo_config.load_actor) with provenance.json (command, seed, commit, samples, time).
-rsl_rl prints per-iteration progress (steps/s, reward terms, ETA). --resume continues a run in
-its own directory from its newest checkpoint; --init-from starts a new run from a checkpoint's
-networks, normaliser and optimiser (fine-tuning after a change of reward or commands).
+rsl_rl prints per-iteration progress (samples/s, collection and update time, reward terms, ETA).
+Ctrl-C or SIGTERM stops a run cleanly: it saves a checkpoint and exports actor.pt. --resume
+continues a run in its own directory from its newest checkpoint (after a crash, at most one save
+interval is lost); --init-from starts a new run from a checkpoint's networks, normaliser and
+optimiser (fine-tuning after a change of reward or commands).
+
+Under torchrun (WORLD_SIZE > 1, --device cuda) each process drives one GPU through rsl_rl's
+torch.distributed support: rank r simulates its own robots with seed --seed + r, and only rank 0
+logs, checkpoints and writes the run's files.
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ import argparse
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -54,6 +62,38 @@ def git_commit() -> str:
         return "unknown"
 
 
+PRECISIONS = ("fp32", "bf16")
+
+
+def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_interval: int = 50,
+                learning_rate: float = 5e-4, experiment_name: str = "lta_locomotion_bio", precision: str = "fp32"):
+    """rsl_rl's OnPolicyRunner for ``env`` with LTA's PPO settings (ppo_config), its std floor, and
+    Adam's foreach implementation (the same arithmetic, bit for bit, in fewer kernel calls).
+
+    precision "bf16": rsl_rl's mixed precision for the PPO update (its forward passes and losses
+    under bfloat16 autocast; weights, optimiser and the rollout stay float32). On a CPU with AMX
+    (Intel Sapphire Rapids and later) the update's matrix products run several times faster."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+    cfg = ppo_runner_config(num_steps_per_env=steps, save_interval=save_interval, experiment_name=experiment_name,
+                            init_std=INIT_STD, learning_rate=learning_rate)
+    cfg["algorithm"]["use_mixed_precision"] = precision == "bf16"
+    runner = OnPolicyRunner(env, cfg, log_dir=log_dir, device=device)
+    install_std_floor(runner)
+    for group in runner.alg.optimizer.param_groups:
+        group["foreach"] = True
+    return runner
+
+
+def bf16_is_fast(device: str) -> bool:
+    """Whether bfloat16 matrix products have hardware support on ``device``."""
+    if device.startswith("cuda"):
+        return torch.cuda.is_bf16_supported()
+    return bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m lta_policies.train", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -64,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--envs", type=int, default=256, help="parallel robots (default: 256)")
     parser.add_argument("--steps", type=int, default=24, help="control steps per env per iteration (default: 24)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
-                        help="MuJoCo threads (default: all cores)")
+                        help="threads for MuJoCo and for torch on the CPU (default: all cores)")
     parser.add_argument("--device", default="cpu", help="torch device for the networks: cpu or cuda (default: cpu)")
     parser.add_argument("--iterations", type=int, default=1500, help="PPO iterations to run (default: 1500)")
     parser.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations (default: 50)")
@@ -75,15 +115,32 @@ def build_parser() -> argparse.ArgumentParser:
                              "lower it to settle a fine-tuning)")
     parser.add_argument("--init-from", type=Path, metavar="CKPT",
                         help="start a new run from this model_<it>.pt (fine-tune); its iteration count carries on")
+    parser.add_argument("--precision", choices=PRECISIONS, default="fp32",
+                        help="fp32: the PPO update in float32; bf16: under bfloat16 autocast (rsl_rl's mixed "
+                             "precision), faster on CPUs with AMX; see docs/design.md, 'Training throughput' "
+                             "(default: fp32)")
     parser.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where new runs go (default: runs/)")
     return parser
+
+
+def distributed_rank() -> tuple[int, int, int]:
+    """(world size, global rank, local rank) as torchrun sets them; (1, 0, 0) without it."""
+    return (int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("RANK", "0")),
+            int(os.environ.get("LOCAL_RANK", "0")))
+
+
+def stop_on_sigterm() -> None:
+    """SIGTERM (a job scheduler, ``kill``) stops training like Ctrl-C: the run saves and exports."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, handler)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.envs < 1 or args.steps < 1 or args.iterations < 1 or args.threads < 1:
-        parser.error("--envs, --steps, --iterations and --threads must be >= 1")
+    if args.envs < 1 or args.steps < 1 or args.iterations < 1 or args.threads < 1 or args.save_interval < 1:
+        parser.error("--envs, --steps, --iterations, --threads and --save-interval must be >= 1")
     if not args.learning_rate > 0:
         parser.error(f"--learning-rate must be > 0, got {args.learning_rate:g}")
     if args.device.startswith("cuda") and not torch.cuda.is_available():
@@ -92,6 +149,15 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--resume and --init-from exclude each other")
     if args.init_from and not args.init_from.is_file():
         parser.error(f"--init-from: no such checkpoint {args.init_from}")
+    if args.precision == "bf16" and not bf16_is_fast(args.device):
+        print(f"[train] warning: no bfloat16 hardware on {args.device}; --precision bf16 will be slow", flush=True)
+    world, rank, local_rank = distributed_rank()
+    device = args.device
+    if world > 1:
+        # rsl_rl's multi-GPU training: one process per GPU, gradients all-reduced over NCCL.
+        if not args.device.startswith("cuda"):
+            parser.error(f"WORLD_SIZE={world}: multi-process training runs one process per GPU; add --device cuda")
+        device = f"cuda:{local_rank}"
     checkpoint = args.init_from
     if args.resume:
         checkpoint = latest_checkpoint(args.resume)
@@ -100,38 +166,46 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = args.resume
     else:
         run_dir = args.runs_dir / time.strftime(f"{args.policy}_{args.variant}_%Y%m%d_%H%M%S")
-    run_dir.mkdir(parents=True, exist_ok=True)
+    lead = rank == 0  # only rank 0 logs, checkpoints and writes the run's files
+    if lead:
+        run_dir.mkdir(parents=True, exist_ok=True)
 
-    torch.manual_seed(args.seed)
+    seed = args.seed + rank  # each rank its own robots and noise
+    torch.manual_seed(seed)
+    torch.set_num_threads(args.threads)
     env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
-                                  seed=args.seed, device=args.device)
+                                  seed=seed, device=device)
     env = LocomotionEnv(env_cfg)
-    cfg = ppo_runner_config(num_steps_per_env=args.steps, save_interval=args.save_interval,
-                            experiment_name=f"lta_{args.policy}_{args.variant}", init_std=INIT_STD,
-                            learning_rate=args.learning_rate)
-    from rsl_rl.runners import OnPolicyRunner
-
-    runner = OnPolicyRunner(env, cfg, log_dir=str(run_dir), device=args.device)
-    install_std_floor(runner)
+    runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
+                         save_interval=args.save_interval, learning_rate=args.learning_rate,
+                         experiment_name=f"lta_{args.policy}_{args.variant}", precision=args.precision)
     start_iteration = 0
     if checkpoint is not None:
-        print(f"[train] {'resuming' if args.resume else 'starting'} {run_dir} from {checkpoint}", flush=True)
-        runner.load(str(checkpoint))
+        if lead:
+            print(f"[train] {'resuming' if args.resume else 'starting'} {run_dir} from {checkpoint}", flush=True)
+        runner.load(str(checkpoint), map_location=device)
         start_iteration = runner.current_learning_iteration
         # The loaded optimiser state carries its own learning rate; the fixed schedule never resets it.
         for group in runner.alg.optimizer.param_groups:
             group["lr"] = args.learning_rate
         runner.alg.learning_rate = args.learning_rate
-    (run_dir / "config.json").write_text(json.dumps({"env": asdict(env_cfg), "runner": cfg}, indent=2, default=str))
-
-    print(f"[train] {args.policy}/{args.variant}: {args.envs} envs x {args.steps} steps = "
-          f"{args.envs * args.steps} samples per iteration, {args.iterations} iterations -> {run_dir}", flush=True)
+    samples_per_iteration = args.envs * args.steps * world
+    if lead:
+        (run_dir / "config.json").write_text(json.dumps({"env": asdict(env_cfg), "runner": runner.cfg,
+                                                         "world_size": world}, indent=2, default=str))
+        print(f"[train] {args.policy}/{args.variant}: {args.envs} envs x {args.steps} steps"
+              f"{f' x {world} processes' if world > 1 else ''} = {samples_per_iteration} samples per iteration, "
+              f"{args.iterations} iterations on {device} with {args.threads} threads, {args.precision} -> {run_dir}; "
+              f"a checkpoint every {args.save_interval} (--resume {run_dir} continues from the newest)", flush=True)
+    stop_on_sigterm()
     started = time.time()
     try:
         runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=not args.resume)
     except KeyboardInterrupt:
         print(f"[train] interrupted at iteration {runner.current_learning_iteration}; saving", flush=True)
     wall = time.time() - started
+    if not lead:
+        return 0
     iterations_done = runner.current_learning_iteration - start_iteration + 1  # both ends count
     final = run_dir / f"model_{runner.current_learning_iteration}.pt"
     runner.save(str(final))
@@ -145,9 +219,10 @@ def main(argv: list[str] | None = None) -> int:
         "commit": git_commit(), "seed": args.seed, "start_iteration": start_iteration,
         "init_from": str(args.init_from) if args.init_from else None,
         "end_iteration": runner.current_learning_iteration,
-        "samples": args.envs * args.steps * iterations_done, "wall_time_s": round(wall, 1),
-        "env_physics_share": round(physics_share, 3), "device": args.device, "threads": args.threads,
-        "learning_rate": args.learning_rate,
+        "samples": samples_per_iteration * iterations_done, "wall_time_s": round(wall, 1),
+        "samples_per_s": round(samples_per_iteration * iterations_done / max(wall, 1e-9)),
+        "env_physics_share": round(physics_share, 3), "device": device, "threads": args.threads,
+        "world_size": world, "learning_rate": args.learning_rate, "precision": args.precision,
     })
     provenance_path.write_text(json.dumps(previous, indent=2))
     print(f"[train] done in {wall / 60:.1f} min; deployment weights: {run_dir / 'actor.pt'}", flush=True)

@@ -1,0 +1,94 @@
+"""The training script as a long job: torchrun's environment, precision, SIGTERM, resuming."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from lta_policies.train import checkpoint_iterations, main as train_main, make_runner
+from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
+
+SMALL = ["locomotion", "--envs", "8", "--steps", "8", "--threads", "1"]
+
+
+def test_torchrun_world_of_one_trains_as_rank_zero(tmp_path, monkeypatch):
+    # What `torchrun --nproc_per_node 1` sets; rsl_rl stays on its single-process path.
+    for key, value in (("WORLD_SIZE", "1"), ("RANK", "0"), ("LOCAL_RANK", "0")):
+        monkeypatch.setenv(key, value)
+    assert train_main([*SMALL, "--iterations", "1", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    session = json.loads((run / "provenance.json").read_text())["sessions"][0]
+    assert session["world_size"] == 1 and session["samples"] == 64 and session["precision"] == "fp32"
+
+
+def test_several_processes_need_a_gpu_each(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("WORLD_SIZE", "2")
+    with pytest.raises(SystemExit):
+        train_main([*SMALL, "--iterations", "1", "--runs-dir", str(tmp_path)])
+    assert "one process per GPU" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_bf16_precision_is_rsl_rls_mixed_precision_and_foreach_adam_is_on():
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1))
+    runner = make_runner(env, steps=8, log_dir=None, device="cpu", precision="bf16")
+    assert runner.alg.use_mixed_precision is True
+    assert all(group["foreach"] for group in runner.alg.optimizer.param_groups)
+    assert make_runner(env, steps=8, log_dir=None, device="cpu").alg.use_mixed_precision is False
+    with pytest.raises(ValueError, match="precision"):
+        make_runner(env, steps=8, log_dir=None, device="cpu", precision="fp16")
+
+
+def test_sigterm_saves_the_run_and_resume_continues_from_the_newest_checkpoint(tmp_path):
+    command = [sys.executable, "-m", "lta_policies.train", *SMALL, "--iterations", "100000",
+               "--save-interval", "2", "--runs-dir", str(tmp_path)]
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    deadline = time.monotonic() + 120
+    run = None
+    while time.monotonic() < deadline and proc.poll() is None:
+        runs = list(tmp_path.iterdir())
+        if runs and 4 in checkpoint_iterations(runs[0]):
+            run = runs[0]
+            break
+        time.sleep(0.2)
+    assert run is not None, f"no checkpoint 4 within 120 s: {proc.stderr.read() if proc.poll() is not None else ''}"
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 0
+    stopped_at = checkpoint_iterations(run)[-1]
+    assert stopped_at >= 4 and (run / "actor.pt").is_file()
+    first = json.loads((run / "provenance.json").read_text())["sessions"][0]
+    assert first["end_iteration"] == stopped_at
+
+    assert train_main([*SMALL, "--iterations", "2", "--resume", str(run)]) == 0
+    sessions = json.loads((run / "provenance.json").read_text())["sessions"]
+    assert sessions[1]["start_iteration"] == stopped_at
+    assert sessions[1]["end_iteration"] == stopped_at + 1
+    assert checkpoint_iterations(run)[-1] == stopped_at + 1
+
+
+def test_curves_plot_runs_side_by_side(tmp_path, capsys):
+    from torch.utils.tensorboard import SummaryWriter
+
+    from lta_policies.curves import main as curves_main
+
+    for name, offset in (("a", 0.0), ("b", 1.0)):
+        writer = SummaryWriter(log_dir=str(tmp_path / name))
+        for it in range(60):
+            writer.add_scalar("Train/mean_reward", it + offset, it)
+            writer.add_scalar("/episode/fall_rate", 0.5, it)
+        writer.close()
+    out = tmp_path / "plot" / "curves.png"
+    assert curves_main([str(tmp_path / "a"), str(tmp_path / "b"), "--window", "10", "-o", str(out)]) == 0
+    assert out.stat().st_size > 0
+    lines = (tmp_path / "plot" / "curves.csv").read_text().splitlines()
+    assert len(lines) == 1 + 2 * 2 * 60
+    printed = capsys.readouterr().out
+    assert "a: last 10 iterations: mean reward 54.500, fall rate 0.500" in printed
+    assert "b: last 10 iterations: mean reward 55.500" in printed
+    with pytest.raises(SystemExit, match="no TensorBoard event file"):
+        curves_main([str(tmp_path / "plot"), "-o", str(out)])
