@@ -64,11 +64,17 @@ def resolve_commit(commit: str) -> str:
     return out.stdout.strip() if out.returncode == 0 else commit
 
 
-def run_worker(spec: dict, src: Path | None) -> dict:
-    """Run one measurement in a fresh process; ``src`` None: this tree's packages."""
+def tree_environment(src: Path | None) -> dict:
+    """This process's environment, with ``src``'s packages first on PYTHONPATH (None: unchanged)."""
     env = dict(os.environ)
     if src is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(src / p) for p in PACKAGES] + [env.get("PYTHONPATH", "")])
+    return env
+
+
+def run_worker(spec: dict, src: Path | None) -> dict:
+    """Run one measurement in a fresh process; ``src`` None: this tree's packages."""
+    env = tree_environment(src)
     out = subprocess.run([sys.executable, str(WORKER), json.dumps(spec)], capture_output=True, text=True, env=env)
     lines = out.stdout.strip().splitlines()
     if out.returncode != 0 or not lines:
@@ -113,9 +119,7 @@ def train_briefly(src: Path | None, runs: Path, threads: int, seed: int, envs: i
     """The state of a 3-iteration ``python -m lta_policies.train`` run of that tree."""
     import torch
 
-    env = dict(os.environ)
-    if src is not None:
-        env["PYTHONPATH"] = os.pathsep.join([str(src / p) for p in PACKAGES] + [env.get("PYTHONPATH", "")])
+    env = tree_environment(src)
     command = [sys.executable, "-m", "lta_policies.train", "locomotion", "--envs", str(envs), "--iterations", "3",
                "--threads", str(threads), "--seed", str(seed), "--save-interval", "1", "--runs-dir", str(runs)]
     out = subprocess.run(command, capture_output=True, text=True, env=env, cwd=runs.parent)
