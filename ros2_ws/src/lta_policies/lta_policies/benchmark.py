@@ -82,7 +82,7 @@ def run_worker(spec: dict, src: Path | None) -> dict:
                          f"{out.stderr[-3000:]}")
     result = json.loads(lines[-1])
     expected = (src / "lta_policies" / "lta_policies") if src else Path(__file__).parent
-    if Path(result.get("lta_policies", expected)).resolve() != expected.resolve():
+    if Path(result["lta_policies"]).resolve() != expected.resolve():
         raise SystemExit(f"benchmark: the worker imported {result['lta_policies']}, not {expected}")
     return result
 
@@ -169,6 +169,11 @@ def measure(args: argparse.Namespace, baseline_src: Path | None) -> tuple[list[d
     return rows, profile
 
 
+def side_label(side: str, baseline: str | None) -> str:
+    """"baseline <commit>" or "this tree, <precision>" for a side key ("baseline", "current fp32")."""
+    return f"baseline {baseline}" if side == "baseline" else f"this tree, {side.split()[1]}"
+
+
 def report(rows: list[dict], profile: str | None, baseline: str | None, args: argparse.Namespace) -> str:
     lines = [f"Whole PPO iterations, {args.envs} envs x {args.steps} steps, policy {args.policy}; "
              f"median of {args.rounds} rounds of {args.iterations} iterations (samples/s)", ""]
@@ -176,7 +181,7 @@ def report(rows: list[dict], profile: str | None, baseline: str | None, args: ar
         lines.append(f"{row['threads']} thread{'s' if row['threads'] > 1 else ''}:")
         for side in row["sides"]:
             rate = [p[side]["samples_per_s"] for p in row["rounds"]]
-            label = f"baseline {baseline}" if side == "baseline" else f"this tree, {side.split()[1]}"
+            label = side_label(side, baseline)
             line = f"  {label:<20} {statistics.median(rate):7.0f}"
             if side != "baseline" and baseline:
                 ratios = [p[side]["samples_per_s"] / p["baseline"]["samples_per_s"] for p in row["rounds"]]
@@ -189,7 +194,7 @@ def report(rows: list[dict], profile: str | None, baseline: str | None, args: ar
             split = {k: statistics.median(p[side]["split_s"][k] for p in row["rounds"]) for k in SPLIT}
             total = sum(split.values())
             cpu = statistics.median(p[side]["cpu_s_per_ksample"] for p in row["rounds"])
-            label = f"baseline {baseline}" if side == "baseline" else f"this tree, {side.split()[1]}"
+            label = side_label(side, baseline)
             lines.append(f"  {row['threads']}t {label:<20} {total:5.3f} s: "
                          + ", ".join(f"{SPLIT_NAMES[k]} {split[k]:.3f} ({100 * split[k] / total:.0f}%)" for k in SPLIT)
                          + f"; CPU {cpu:.3f} s per 1000 samples")

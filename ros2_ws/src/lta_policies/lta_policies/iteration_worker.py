@@ -8,7 +8,8 @@ commit's (its ``lta_policies`` may predate this file and ``train.make_runner``).
     threads, envs, steps, iterations, warmup, seed, policy ("shipped" or "fresh"), profile (bool),
     precision ("fp32" or "bf16", this tree only)
     out:        "trace": the .npz file to write
-The last line printed is one JSON object: the figures, or for "trace" the file written.
+The last line printed is one JSON object: the figures, or for "trace" the file written, and the
+folder of the lta_policies that ran.
 """
 
 from __future__ import annotations
@@ -122,8 +123,7 @@ def measure_iterations(spec: dict) -> dict:
              "update": totals["update"]}
     split["other"] = wall - sum(split.values())
     result = {"samples_per_s": samples / wall, "cpu_s_per_ksample": 1e3 * cpu / samples,
-              "iteration_s": wall / spec["iterations"], "split_s": {k: v / spec["iterations"] for k, v in split.items()},
-              "lta_policies": str(Path(lta_policies.__file__).parent)}
+              "iteration_s": wall / spec["iterations"], "split_s": {k: v / spec["iterations"] for k, v in split.items()}}
     if profiler:
         text = io.StringIO()
         pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(25)
@@ -149,12 +149,14 @@ def trace(spec: dict) -> dict:
                 record[key].append(value.numpy().copy())
     env.backend.close()
     np.savez(spec["out"], **{k: np.stack(v) for k, v in record.items()})
-    return {"trace": spec["out"], "resets": int(np.stack(record["dones"]).sum())}
+    return {"trace": spec["out"]}
 
 
 def main() -> int:
     spec = json.loads(sys.argv[1])
     result = trace(spec) if spec["mode"] == "trace" else measure_iterations(spec)
+    # Which tree's packages ran: the benchmark checks it for every measurement and trace.
+    result["lta_policies"] = str(Path(lta_policies.__file__).parent)
     print(json.dumps(result))
     return 0
 
