@@ -7,7 +7,9 @@ deployment code for what the text leaves open (DESIGN section 7). Each tick:
    ``GaitOutput.diagnostics``.
 2. A transition that reached its length B on the previous tick ends: its target becomes the
    current gait. A requested gait different from the current one starts a transition, unless one
-   is running: then the request is held and starts when the running one ends.
+   is running: then the request is held and starts when the running one ends. A request for
+   stand while the robot moves faster than ``stand_entry_speed`` is served as trot until it
+   has slowed down (ours: a stop from a run then does not skid).
 3. A running transition advances its counter by delta; with progress w = counter / B the period,
    duty factor and phase offsets blend linearly from the current gait to the target. Offsets
    blend along the shorter way round the phase circle.
@@ -39,7 +41,7 @@ from lta_sim import constants
 from lta_sim.state import advance_only
 
 from lta_bgs import footholds, transitions
-from lta_bgs.gaits import DUTY, NUM_GAITS, OFFSETS, PERIOD, STAND
+from lta_bgs.gaits import DUTY, NUM_GAITS, OFFSETS, PERIOD, STAND, TROT
 from lta_bgs.validation import InputDiagnostics, check_command, check_gait_request, check_state
 
 
@@ -57,13 +59,17 @@ class BGSParams:
     # Authors' code: 0.3 x their nominal base height 0.2926 m = 0.088 m; the paper's text says
     # 25 % of the base height.
     swing_apex: float = 0.09                # [m]
+    # Ours: stand is entered only below this planar speed [m/s]; a robot asked to stand while
+    # faster trots in place (zero command) until it has slowed, since stopping from a run in one
+    # tick made it skid and fall.
+    stand_entry_speed: float = 0.3
     leg_length: float = constants.LEG_LENGTH  # h of the Froude number and Omega_stab [m]
 
     def __post_init__(self):
         if len(self.max_command) != 3 or min(self.max_command) < 0.0:
             raise ValueError(f"max_command must be 3 non-negative limits, got {self.max_command}")
         for name in ("raibert_gain", "foothold_limit_x", "foothold_limit_y",
-                     "swing_height_limit", "leg_length"):
+                     "swing_height_limit", "leg_length", "stand_entry_speed"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         if not 0.0 <= self.swing_apex <= self.swing_height_limit:
@@ -192,7 +198,8 @@ class GaitScheduler:
             _batch(v_body, (n, 3), "v_body"), _batch(omega_body, (n, 3), "omega_body"),
             _batch(base_height, (n,), "base_height"))
         self._v_cmd, self._requested = cmd, requested
-        progress = self._update_transitions(cmd)
+        braking = (requested == STAND) & (np.linalg.norm(v_body[:, :2], axis=1) > p.stand_entry_speed)
+        progress = self._update_transitions(cmd, np.where(braking, TROT, requested))
 
         # Blend the gait parameters (Methods, BGS); settled robots have progress 0 and g1 == g0.
         g0, g1 = self._gait, self._target
@@ -221,17 +228,17 @@ class GaitScheduler:
             diagnostics=InputDiagnostics(gait_rejected, cmd_rejected, cmd_clamped, state_rejected),
         )
 
-    def _update_transitions(self, cmd: np.ndarray) -> np.ndarray:
-        """End, start and advance transitions; returns the progress w (N,) of this tick."""
+    def _update_transitions(self, cmd: np.ndarray, requested: np.ndarray) -> np.ndarray:
+        """End, start and advance transitions toward ``requested``; returns the progress w (N,)."""
         # A transition ends one tick after reaching B, so its last tick reports kappa with w = 1.
         done = self._in_transition & (self._counter >= self._length)
         self._gait = np.where(done, self._target, self._gait)
         self._in_transition = self._in_transition & ~done
         # Only settled robots start one: a request made mid-transition waits in _requested.
-        start = ~self._in_transition & (self._requested != self._gait)
+        start = ~self._in_transition & (requested != self._gait)
         if start.any():
-            length, delta = self.transition_plan(self._gait, self._requested, cmd[:, :2])
-            self._target = np.where(start, self._requested, self._target)
+            length, delta = self.transition_plan(self._gait, requested, cmd[:, :2])
+            self._target = np.where(start, requested, self._target)
             self._length = np.where(start, length, self._length)
             self._delta = np.where(start, delta, self._delta)
             self._counter = np.where(start, 0.0, self._counter)

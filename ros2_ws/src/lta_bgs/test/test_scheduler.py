@@ -62,9 +62,27 @@ def test_one_cycle_has_the_duty_factor_and_the_table_offsets(gait):
 def test_settled_stand_holds_the_clock_and_the_nominal_feet():
     scheduler = GaitScheduler(2, DT)
     for _ in range(30):
-        out = step(scheduler, STAND, (0.5, 0.0, 0.3))
+        out = step(scheduler, STAND, (0.5, 0.0, 0.3), v_body=(0.1, 0.0, 0.0))
     assert out.contact_ref.all() and (out.phase == 0.0).all() and (out.p_z == 0.0).all()
     np.testing.assert_array_equal(np.stack([out.p_x, out.p_y], axis=-1)[0], NOMINAL_FOOT_XY)
+
+
+def test_a_stand_asked_for_at_speed_trots_in_place_until_the_robot_has_slowed():
+    scheduler = GaitScheduler(1, DT)
+    scheduler.reset(gait=RUN)
+    limit = scheduler.params.stand_entry_speed
+    # Still at 1.5 m/s: the stop is served as trot (run -> trot), never as stand.
+    outs = [step(scheduler, STAND, v_body=(1.5, 0.0, 0.0)) for _ in range(100)]
+    assert all(o.target_gait[0] == TROT for o in outs) and outs[-1].gait[0] == TROT
+    # The speed counts in the plane: 0.8 x limit in x and in y is faster than the limit.
+    out = step(scheduler, STAND, v_body=(0.8 * limit, 0.8 * limit, 0.0))
+    assert out.target_gait[0] == TROT
+    # Slowed below the limit: stand.
+    for _ in range(100):
+        out = step(scheduler, STAND, v_body=(0.9 * limit, 0.0, 0.0))
+    assert out.gait[0] == STAND and not out.in_transition[0]
+    # The request itself is kept: the scheduler serves it as soon as it can.
+    assert scheduler._requested[0] == STAND
 
 
 def test_swing_height_is_zero_in_stance_and_reaches_the_apex_mid_swing():
@@ -120,8 +138,10 @@ def test_every_pair_transitions_without_nan_or_a_stuck_flag():
     v_cmd = np.column_stack([rng.uniform(0, 1.5, n), rng.uniform(-0.3, 0.3, n),
                              rng.uniform(-1, 1, n)])
     progress_before = np.zeros(n)
+    # A robot asked to stand has slowed down (else it would trot first, as tested above).
+    v_body = np.where((g1 == STAND)[:, None], 0.0, v_cmd)
     for _ in range(60):        # the longest, at zero speed, is ceil(50 / 1.36) = 37 ticks
-        out = scheduler.step(v_cmd, g1, v_cmd, np.zeros((n, 3)), np.full(n, Z_NOM))
+        out = scheduler.step(v_cmd, g1, v_body, np.zeros((n, 3)), np.full(n, Z_NOM))
         for array in (out.beta_L, out.beta_G, out.phase, out.transition_progress):
             assert np.isfinite(array).all()
         progress = out.transition_progress

@@ -50,10 +50,38 @@ class CommandConfig:
     # Share of commands with v_x = 0 (turning or stepping in place); U(0, 1.5) alone almost never
     # asks a stepping gait to stay put, and Figure 3a asks it in a fifth of its trials.
     zero_speed_share: float = 0.15
+    # Per-gait ranges (ours; None: Table 4's vx_range for every gait and no v_y). Given, a command
+    # is drawn as a fraction u of the range, v_x = u_x max_x[gait], v_y = u_y max_y[gait] with
+    # u_x ~ U(0, 1) and u_y ~ U(-1, 1) for a share ``lateral_share`` of the commands (else 0),
+    # so that a gait switch carries the command into the new gait's range.
+    vx_max_by_gait: tuple[float, ...] | None = None
+    vy_max_by_gait: tuple[float, ...] | None = None
+    lateral_share: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("vx_max_by_gait", "vy_max_by_gait"):
+            value = getattr(self, name)
+            if value is not None and (len(value) != NUM_GAITS or min(value) < 0):
+                raise ValueError(f"{name} needs {NUM_GAITS} non-negative speeds, one per gait, got {value}")
+        if (self.vx_max_by_gait is None) != (self.vy_max_by_gait is None):
+            raise ValueError("vx_max_by_gait and vy_max_by_gait come together")
+        if not 0.0 <= self.lateral_share <= 1.0:
+            raise ValueError(f"lateral_share must lie in [0, 1], got {self.lateral_share}")
+
+
+# The command ranges π_L is trained over beyond Table 4 (ours, issue 12): Figure 4's speeds up to
+# 2.5 m/s in run, fast trot and bound, and v_y, which /cmd_vel users expect, up to 0.5 m/s in trot.
+#                          stand trot run  bound pronk limp amble hop
+WIDE_COMMANDS = CommandConfig(
+    vx_max_by_gait=(0.0, 2.0, 2.5, 2.0, 1.0, 1.0, 1.0, 1.0),
+    vy_max_by_gait=(0.0, 0.5, 0.3, 0.2, 0.2, 0.2, 0.2, 0.2),
+    lateral_share=0.5,
+)
 
 
 class RandomCommands:
-    """Table 4: v_x ~ U(0, 1.5), ω_z ~ U(-1, 1) reached over t_acc ~ U(0, 0.5) s, gaits uniform.
+    """Table 4: v_x ~ U(0, 1.5), ω_z ~ U(-1, 1) reached over t_acc ~ U(0, 0.5) s, gaits uniform
+    (or per-gait ranges, see ``CommandConfig``).
 
     ``held_gaits``: robot i holds gait held_gaits[i % len] instead (evaluation).
     """
@@ -63,6 +91,7 @@ class RandomCommands:
         self.cfg, self.dt, self.rng = cfg, dt, rng
         n = num_envs
         self.v_cmd = np.zeros((n, 3))
+        self.v_ramp = np.zeros((n, 3))   # the command before the per-gait ranges scale it
         self.v_from = np.zeros((n, 3))
         self.v_to = np.zeros((n, 3))
         self.ramp_start = np.zeros(n)
@@ -76,7 +105,7 @@ class RandomCommands:
             self.held = None
 
     def reset(self, ids: np.ndarray) -> None:
-        self.v_cmd[ids] = self.v_from[ids] = self.v_to[ids] = 0.0
+        self.v_cmd[ids] = self.v_ramp[ids] = self.v_from[ids] = self.v_to[ids] = 0.0
         self.next_command_time[ids] = self.next_gait_time[ids] = 0.0
         self.gait[ids] = STAND if self.held is None else self.held[ids]
 
@@ -91,18 +120,27 @@ class RandomCommands:
         if new_cmd.any():
             ids = np.flatnonzero(new_cmd)
             target = np.zeros((len(ids), 3))
-            target[:, 0] = rng.uniform(*cc.vx_range, len(ids)) * (rng.random(len(ids)) >= cc.zero_speed_share)
+            x_range = cc.vx_range if cc.vx_max_by_gait is None else (0.0, 1.0)
+            target[:, 0] = rng.uniform(*x_range, len(ids)) * (rng.random(len(ids)) >= cc.zero_speed_share)
             target[:, 2] = rng.uniform(*cc.yaw_rate_range, len(ids))
-            self.v_from[ids] = self.v_cmd[ids]
+            if cc.vy_max_by_gait is not None:
+                target[:, 1] = rng.uniform(-1.0, 1.0, len(ids)) * (rng.random(len(ids)) < cc.lateral_share)
+            self.v_from[ids] = self.v_ramp[ids]
             self.v_to[ids] = target
             self.ramp_start[ids] = t[ids]
             self.ramp_time[ids] = rng.uniform(*cc.accel_time_range, len(ids))
             self.next_command_time[ids] = t[ids] + rng.uniform(*cc.command_period_range, len(ids))
         # The command moves linearly to its target over t_acc: random accelerations (Table 4).
         progress = np.clip((t - self.ramp_start) / np.maximum(self.ramp_time, self.dt), 0.0, 1.0)[:, None]
-        self.v_cmd = self.v_from + progress * (self.v_to - self.v_from)
+        self.v_ramp = self.v_from + progress * (self.v_to - self.v_from)
         # Standing means standing still: the stand gait is trained with a zero command.
-        self.v_cmd[self.gait == STAND] = 0.0
+        self.v_ramp[self.gait == STAND] = 0.0
+        self.v_cmd = self.v_ramp
+        if cc.vx_max_by_gait is not None:
+            # The ramp runs in fractions of the ranges in x and y; ω_z is absolute.
+            self.v_cmd = self.v_ramp * np.stack([np.asarray(cc.vx_max_by_gait)[self.gait],
+                                                np.asarray(cc.vy_max_by_gait)[self.gait],
+                                                np.ones(len(self.gait))], axis=1)
         return self.v_cmd, self.gait
 
 

@@ -25,6 +25,7 @@ from lta_estimator.estimator import EstimatedState, StateEstimator
 from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
 from lta_policies.commands import CommandConfig, RandomCommands, ScriptedCommands, Step
+from lta_policies.curriculum import TerrainCurriculum
 from lta_policies.metrics import contact_error, stability_error, velocity_error
 from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation
 from lta_sim import constants as C
@@ -58,7 +59,9 @@ class LocomotionEnvConfig:
     threads: int = 2
     seed: int = 0
     episode_seconds: float = 10.0
-    terrain: str = "flat"              # π_L trains on flat ground only (Policy Training)
+    # The paper trains π_L on flat ground only (Policy Training); "curriculum" (ours) spawns each
+    # robot on a band of the roughness its record has earned (lta_policies.curriculum).
+    terrain: str = "flat"
     commands: CommandConfig = field(default_factory=CommandConfig)
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     weights: rewards.RewardWeights = field(default_factory=rewards.RewardWeights)
@@ -123,6 +126,9 @@ class LocomotionEnv:
         self.estimator = StateEstimator(n, dt=self.dt)
         self.scheduler = GaitScheduler(n, dt=self.dt)
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
+        # Its own random stream: the other draws stay those of a run without it.
+        self.curriculum = (TerrainCurriculum(n, np.random.default_rng([cfg.seed, 1]))
+                           if cfg.terrain == "curriculum" else None)
 
         if commands is not None:
             self.commands = commands
@@ -171,6 +177,9 @@ class LocomotionEnv:
         log = self._episode_log(done, fallen)
         done_ids = np.flatnonzero(done)
         if len(done_ids):
+            if self.curriculum is not None:
+                self.curriculum.update(done_ids, fallen[done_ids])
+                log["/episode/terrain_level"] = float(self.curriculum.levels.mean())
             self._reset(done_ids)
             # The new episode's first observation: the estimator and the scheduler take the
             # spawn sample for the reset robots only.
@@ -194,7 +203,11 @@ class LocomotionEnv:
         self.backend.set_dynamics(ids, foot_friction=friction, trunk_mass_offset=mass)
         self.kp[ids] = C.KP * np.clip(1 + rc.gain_std * self.rng.standard_normal(k), *rc.gain_range)
         self.kd[ids] = C.KD * np.clip(1 + rc.gain_std * self.rng.standard_normal(k), *rc.gain_range)
-        self.sensor, self.truth = self.backend.reset(env_ids=ids, q=q0)
+        if self.curriculum is None:
+            self.sensor, self.truth = self.backend.reset(env_ids=ids, q=q0)
+        else:
+            xy, yaw = self.curriculum.spawn(ids)
+            self.sensor, self.truth = self.backend.reset(env_ids=ids, q=q0, base_xy=xy, base_yaw=yaw)
         self.estimator.reset(ids)
         self.scheduler.reset(ids)
         self.time[ids] = 0.0

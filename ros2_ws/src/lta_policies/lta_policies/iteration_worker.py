@@ -15,6 +15,7 @@ folder of the lta_policies that ran.
 from __future__ import annotations
 
 import cProfile
+import importlib.util
 import io
 import json
 import pstats
@@ -62,20 +63,13 @@ def build_runner(env, spec: dict, log_dir: str):
 
 
 def load_shipped_actor(runner) -> None:
-    """Put the shipped π_L's weights, normaliser and training std into the runner's actor, so the
-    robots walk as they do when training fine-tunes it (a fresh policy falls within a second,
-    and resets would dominate the figures)."""
-    blob = torch.load(SHIPPED, map_location="cpu", weights_only=True)
-    actor = runner.alg.get_policy()
-    state = blob["state_dict"]
-    actor.mlp.load_state_dict({k[len("mlp."):]: v for k, v in state.items() if k.startswith("mlp.")})
-    norm = actor.obs_normalizer
-    norm._mean.copy_(state["obs_mean"].reshape(norm._mean.shape))
-    norm._std.copy_(state["obs_std"].reshape(norm._std.shape))
-    norm._var.copy_(norm._std.square())
-    norm.count.fill_(10**7)
-    with torch.no_grad():
-        actor.distribution.std_param.copy_(blob["train_std"])
+    """Put the shipped π_L into the runner's actor, so the robots walk as they do when training
+    fine-tunes it (a fresh policy falls within a second, and resets would dominate the figures).
+    ``warm_start`` comes from this file's own tree, so a baseline commit is warm-started alike."""
+    spec = importlib.util.spec_from_file_location("lta_warm_start", Path(__file__).with_name("warm_start.py"))
+    warm_start = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(warm_start)
+    warm_start.load_deployed_actor(runner, SHIPPED)
 
 
 def timed(owner, name: str, totals: dict, key: str) -> None:

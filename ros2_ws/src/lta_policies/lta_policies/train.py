@@ -1,8 +1,12 @@
 """Train LTA's policies with rsl_rl's PPO.
 
-    python -m lta_policies.train locomotion --variant {bio,no_beta,no_se} [--envs N]
-        [--threads N] [--device cpu|cuda] [--precision fp32|bf16] [--iterations K]
-        [--resume RUN_DIR | --init-from CKPT] [--seed S]
+    python -m lta_policies.train locomotion --variant {bio,no_beta,no_se} [--recipe flat|robust]
+        [--envs N] [--threads N] [--device cpu|cuda] [--precision fp32|bf16] [--iterations K]
+        [--resume RUN_DIR | --init-from CKPT_OR_WEIGHTS [--critic-warmup K]] [--seed S]
+
+Recipes: "flat" is the paper's: flat ground, Supplementary Table 4's commands (v_x 0-1.5 m/s,
+no v_y). "robust" (ours) adds a terrain curriculum (lta_policies.curriculum) and per-gait command
+ranges up to 2.5 m/s with v_y (commands.WIDE_COMMANDS).
 
 Runs write to runs/<policy>_<variant>_<date>_<time>/: TensorBoard logs, checkpoints
 (model_<it>.pt, actor, critic, optimiser and observation normalisers) every --save-interval
@@ -12,7 +16,9 @@ rsl_rl prints per-iteration progress (samples/s, collection and update time, rew
 Ctrl-C or SIGTERM stops a run cleanly: it saves a checkpoint and exports actor.pt. --resume
 continues a run in its own directory from its newest checkpoint (after a crash, at most one save
 interval is lost); --init-from starts a new run from a checkpoint's networks, normaliser and
-optimiser (fine-tuning after a change of reward or commands).
+optimiser (fine-tuning after a change of reward or commands), or from deployment weights (a
+shipped policy such as lta_policies/data/pi_L_bio.pt: actor, normaliser and std; the critic
+starts fresh and learns alone for --critic-warmup iterations first).
 
 Under torchrun (WORLD_SIZE > 1, --device cuda) each process drives one GPU through rsl_rl's
 torch.distributed support: rank r simulates its own robots with seed --seed + r, and only rank 0
@@ -34,9 +40,11 @@ from pathlib import Path
 
 import torch
 
+from lta_policies.commands import WIDE_COMMANDS, CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
 from lta_policies.ppo_config import export_actor, install_std_floor, ppo_runner_config
+from lta_policies.warm_start import freeze_actor, is_deployment_file, load_deployed_actor
 
 INIT_STD = 0.5  # ours: q* = 0.8 a + q0, so std 1 would be 0.8 rad of joint noise
 
@@ -63,6 +71,9 @@ def git_commit() -> str:
 
 
 PRECISIONS = ("fp32", "bf16")
+# Recipe -> (terrain, commands) of the training env.
+RECIPES = {"flat": ("flat", CommandConfig()), "robust": ("curriculum", WIDE_COMMANDS)}
+DEFAULT_CRITIC_WARMUP = 50   # iterations; a fresh critic's values are noise before that
 
 
 def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_interval: int = 50,
@@ -101,6 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--variant", choices=VARIANTS, default="bio",
                         help="bio: the paper's π_L; no_beta: without β_L in the observation; "
                              "no_se: simulator truth instead of the estimator (default: bio)")
+    parser.add_argument("--recipe", choices=sorted(RECIPES), default="flat",
+                        help="flat: the paper's (flat ground, Table 4 commands); robust: a terrain curriculum "
+                             "and commands up to 2.5 m/s with v_y (default: flat)")
     parser.add_argument("--envs", type=int, default=256, help="parallel robots (default: 256)")
     parser.add_argument("--steps", type=int, default=24, help="control steps per env per iteration (default: 24)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
@@ -113,8 +127,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--learning-rate", type=float, default=5e-4,
                         help="Adam's learning rate, also over a loaded checkpoint's (default: 5e-4, Table 3; "
                              "lower it to settle a fine-tuning)")
-    parser.add_argument("--init-from", type=Path, metavar="CKPT",
-                        help="start a new run from this model_<it>.pt (fine-tune); its iteration count carries on")
+    parser.add_argument("--init-from", type=Path, metavar="CKPT_OR_WEIGHTS",
+                        help="start a new run from this model_<it>.pt (fine-tune; its iteration count carries "
+                             "on) or from deployment weights such as a shipped policy (a fresh critic)")
+    parser.add_argument("--critic-warmup", type=int, metavar="K",
+                        help="iterations that train the critic alone before the actor moves (default: "
+                             f"{DEFAULT_CRITIC_WARMUP} from deployment weights, else 0)")
     parser.add_argument("--precision", choices=PRECISIONS, default="fp32",
                         help="fp32: the PPO update in float32; bf16: under bfloat16 autocast (rsl_rl's mixed "
                              "precision), faster on CPUs with AMX; see docs/design.md, 'Training throughput' "
@@ -149,6 +167,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--resume and --init-from exclude each other")
     if args.init_from and not args.init_from.is_file():
         parser.error(f"--init-from: no such checkpoint {args.init_from}")
+    from_weights = bool(args.init_from) and is_deployment_file(args.init_from)
+    warmup = args.critic_warmup if args.critic_warmup is not None else (DEFAULT_CRITIC_WARMUP if from_weights else 0)
+    if not 0 <= warmup < args.iterations:
+        parser.error(f"--critic-warmup must lie in [0, --iterations), got {warmup}")
     if args.precision == "bf16" and not bf16_is_fast(args.device):
         print(f"[train] warning: no bfloat16 hardware on {args.device}; --precision bf16 will be slow", flush=True)
     world, rank, local_rank = distributed_rank()
@@ -173,8 +195,9 @@ def main(argv: list[str] | None = None) -> int:
     seed = args.seed + rank  # each rank its own robots and noise
     torch.manual_seed(seed)
     torch.set_num_threads(args.threads)
+    terrain, commands = RECIPES[args.recipe]
     env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
-                                  seed=seed, device=device)
+                                  seed=seed, device=device, terrain=terrain, commands=commands)
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
@@ -183,12 +206,15 @@ def main(argv: list[str] | None = None) -> int:
     if checkpoint is not None:
         if lead:
             print(f"[train] {'resuming' if args.resume else 'starting'} {run_dir} from {checkpoint}", flush=True)
-        runner.load(str(checkpoint), map_location=device)
+        if from_weights:
+            load_deployed_actor(runner, checkpoint)
+        else:
+            runner.load(str(checkpoint), map_location=device)
+            # The loaded optimiser state carries its own learning rate; the fixed schedule never resets it.
+            for group in runner.alg.optimizer.param_groups:
+                group["lr"] = args.learning_rate
+            runner.alg.learning_rate = args.learning_rate
         start_iteration = runner.current_learning_iteration
-        # The loaded optimiser state carries its own learning rate; the fixed schedule never resets it.
-        for group in runner.alg.optimizer.param_groups:
-            group["lr"] = args.learning_rate
-        runner.alg.learning_rate = args.learning_rate
     samples_per_iteration = args.envs * args.steps * world
     if lead:
         (run_dir / "config.json").write_text(json.dumps({"env": asdict(env_cfg), "runner": runner.cfg,
@@ -200,6 +226,10 @@ def main(argv: list[str] | None = None) -> int:
     stop_on_sigterm()
     started = time.time()
     try:
+        if warmup:
+            if lead:
+                print(f"[train] critic warm-up: the first {warmup} iterations hold the actor", flush=True)
+            freeze_actor(runner, warmup)
         runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=not args.resume)
     except KeyboardInterrupt:
         print(f"[train] interrupted at iteration {runner.current_learning_iteration}; saving", flush=True)
@@ -217,7 +247,8 @@ def main(argv: list[str] | None = None) -> int:
     previous["sessions"].append({
         "command": " ".join([Path(sys.executable).name, "-m", "lta_policies.train", *(argv or sys.argv[1:])]),
         "commit": git_commit(), "seed": args.seed, "start_iteration": start_iteration,
-        "init_from": str(args.init_from) if args.init_from else None,
+        "init_from": str(args.init_from) if args.init_from else None, "recipe": args.recipe,
+        "critic_warmup": warmup,
         "end_iteration": runner.current_learning_iteration,
         "samples": samples_per_iteration * iterations_done, "wall_time_s": round(wall, 1),
         "samples_per_s": round(samples_per_iteration * iterations_done / max(wall, 1e-9)),

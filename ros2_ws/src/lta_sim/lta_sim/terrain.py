@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-TERRAINS = ("flat", "h1", "h2", "h3", "steps", "low_friction")
+TERRAINS = ("flat", "h1", "h2", "h3", "steps", "low_friction", "curriculum")
 
 FRACTAL_MAX_HEIGHT = {"h1": 0.06, "h2": 0.13, "h3": 0.20}   # [m], paper Figure 2 caption
 FRACTAL_OCTAVES = 4
@@ -47,16 +47,28 @@ LOW_FRICTION_THICKNESS = 0.005  # [m]
 HALF_SIZE = 10.0                # heightfields span [-10, 10] m in x and y
 RESOLUTION = 0.05               # heightfield grid spacing [m]
 HFIELD_DEPTH = 0.1              # solid below the lowest point, for MuJoCo's collision [m]
+# Flat ground at z = 0 framing every heightfield, so that a robot walking past its edge keeps
+# walking (without it the world ended at +-10 m and the robot fell off it).
+FRAME_WIDTH = 100.0             # [m] beyond the heightfield on each side
+FRAME_THICKNESS = 1.0           # [m]
+
+# "curriculum" (training only, ours): bands along y, each of one roughness level, laid on one
+# fBm field; band k has its highest point at CURRICULUM_MAX_HEIGHTS[k]. Level 0 is flat, levels
+# 2, 4 and 6 are as rough as h1, h2 and h3, level 7 is rougher than anything evaluated.
+CURRICULUM_MAX_HEIGHTS = (0.0, 0.03, 0.06, 0.095, 0.13, 0.165, 0.20, 0.24)   # [m]
+CURRICULUM_HALF_SIZE = 20.0     # [m]; a band is 40 m long in x
+CURRICULUM_BAND_WIDTH = 2 * CURRICULUM_HALF_SIZE / len(CURRICULUM_MAX_HEIGHTS)   # 5 m in y
 
 
 @dataclass(frozen=True)
 class Block:
-    """A box lying on the floor: x_min, x_max, y_min, y_max [m], its top [m] and, if given, a
-    friction coefficient that overrides the feet's."""
+    """A box: x_min, x_max, y_min, y_max [m], its top [m], a friction coefficient that overrides
+    the feet's if given, and its bottom [m] (0: lying on the floor)."""
 
     bounds: tuple[float, float, float, float]
     top: float
     friction: float | None = None
+    bottom: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -83,7 +95,7 @@ class Terrain:
 
         On a heightfield this is MuJoCo's own surface: each grid cell is two triangles split
         along the diagonal from (row, col) to (row + 1, col + 1). Outside the grid it is the
-        nearest edge value.
+        frame's flat ground, z = 0.
         """
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         z = np.zeros(x.shape) if self.heights is None else self._grid_height(x, y)
@@ -94,6 +106,10 @@ class Terrain:
         return z
 
     def _grid_height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        inside = (np.abs(x) <= self.half_size) & (np.abs(y) <= self.half_size)
+        return np.where(inside, self._grid_surface(x, y), 0.0)
+
+    def _grid_surface(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         h = self.heights
         n_row, n_col = h.shape
         u = np.clip((x + self.half_size) / (2 * self.half_size) * (n_col - 1), 0, n_col - 1)
@@ -130,8 +146,8 @@ class Terrain:
         for i, b in enumerate(self.blocks):
             x0, x1, y0, y1 = b.bounds
             geom = body.add_geom(name=f"block{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                 pos=[(x0 + x1) / 2, (y0 + y1) / 2, b.top / 2],
-                                 size=[(x1 - x0) / 2, (y1 - y0) / 2, b.top / 2],
+                                 pos=[(x0 + x1) / 2, (y0 + y1) / 2, (b.top + b.bottom) / 2],
+                                 size=[(x1 - x0) / 2, (y1 - y0) / 2, (b.top - b.bottom) / 2],
                                  contype=contype, conaffinity=conaffinity, rgba=colour)
             if b.friction is not None:
                 # Priority 2 beats the feet's 1, so the block's friction is the contact's.
@@ -146,8 +162,10 @@ def make_terrain(name: str, seed: int = 0) -> Terrain:
         raise ValueError(f"unknown terrain {name!r}; valid terrains: {', '.join(TERRAINS)}")
     if name in FRACTAL_MAX_HEIGHT:
         n = int(round(2 * HALF_SIZE / RESOLUTION)) + 1
-        return Terrain(name, seed, heights=fractal_heights(n, 2 * HALF_SIZE,
-                                                           FRACTAL_MAX_HEIGHT[name], seed))
+        return Terrain(name, seed, heights=fractal_heights(n, 2 * HALF_SIZE, FRACTAL_MAX_HEIGHT[name], seed),
+                       blocks=frame_blocks(HALF_SIZE))
+    if name == "curriculum":
+        return curriculum_terrain(seed)
     if name == "steps":
         bars = tuple(
             Block((x0, x0 + STEP_DEPTH, -HALF_SIZE, HALF_SIZE), STEP_HEIGHT)
@@ -158,6 +176,31 @@ def make_terrain(name: str, seed: int = 0) -> Terrain:
         board = Block(LOW_FRICTION_PATCH, LOW_FRICTION_THICKNESS, LOW_FRICTION)
         return Terrain(name, seed, blocks=(board,))
     return Terrain(name, seed)
+
+
+def frame_blocks(half_size: float) -> tuple[Block, ...]:
+    """Four slabs with their top at z = 0 around the square [-half_size, half_size]^2."""
+    outer, lo = half_size + FRAME_WIDTH, -FRAME_THICKNESS
+    return (Block((-outer, outer, half_size, outer), 0.0, bottom=lo),
+            Block((-outer, outer, -outer, -half_size), 0.0, bottom=lo),
+            Block((half_size, outer, -half_size, half_size), 0.0, bottom=lo),
+            Block((-outer, -half_size, -half_size, half_size), 0.0, bottom=lo))
+
+
+def curriculum_level_at(y: np.ndarray) -> np.ndarray:
+    """The roughness level of the curriculum terrain's band under world y (any shape)."""
+    band = np.floor((np.asarray(y, dtype=float) + CURRICULUM_HALF_SIZE) / CURRICULUM_BAND_WIDTH)
+    return np.clip(band, 0, len(CURRICULUM_MAX_HEIGHTS) - 1).astype(int)
+
+
+def curriculum_terrain(seed: int) -> Terrain:
+    """Bands of rising roughness along y on one fBm field (see CURRICULUM_MAX_HEIGHTS)."""
+    n = int(round(2 * CURRICULUM_HALF_SIZE / RESOLUTION)) + 1
+    unit = fractal_heights(n, 2 * CURRICULUM_HALF_SIZE, 1.0, seed)
+    y = np.linspace(-CURRICULUM_HALF_SIZE, CURRICULUM_HALF_SIZE, n)
+    scale = np.asarray(CURRICULUM_MAX_HEIGHTS)[curriculum_level_at(y)]
+    return Terrain("curriculum", seed, heights=unit * scale[:, None], blocks=frame_blocks(CURRICULUM_HALF_SIZE),
+                   half_size=CURRICULUM_HALF_SIZE)
 
 
 def fractal_heights(
