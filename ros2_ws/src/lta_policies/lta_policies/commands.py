@@ -25,16 +25,25 @@ STILL = 0.05          # |v_cmd| [m/s] and |ω_cmd| [rad/s] below this count as "
 RUN_FROUDE = 0.35     # trot -> run above this Froude number (v ~ 1.17 m/s for h = 0.4 m)
 
 
+def still_rows(v_cmd: np.ndarray) -> np.ndarray:
+    """(N,) every component of each row [v_x, v_y, ω_z] below STILL: a command to stand still."""
+    return np.all(np.abs(v_cmd) < STILL, axis=-1)
+
+
 def is_still(v_cmd: np.ndarray) -> bool:
-    """Every component of [v_x, v_y, ω_z] below STILL: a command to stand still."""
-    return bool(np.all(np.abs(v_cmd) < STILL))
+    return bool(still_rows(np.asarray(v_cmd)))
+
+
+def froude_gaits(v_cmd: np.ndarray, run_froude: float = RUN_FROUDE) -> np.ndarray:
+    """(N,) the rule for rows of commands: stand at (near) zero command, trot at low Froude
+    number, run above ``run_froude``."""
+    fast = froude_number(v_cmd[..., :2], C.LEG_LENGTH) > run_froude
+    return np.where(still_rows(v_cmd), STAND, np.where(fast, RUN, TROT))
 
 
 def froude_gait(v_cmd: np.ndarray, run_froude: float = RUN_FROUDE) -> int:
-    """Stand at (near) zero command, trot at low Froude number, run above ``run_froude``."""
-    if is_still(v_cmd):
-        return STAND
-    return RUN if float(froude_number(v_cmd[:2], C.LEG_LENGTH)) > run_froude else TROT
+    """The rule for one command."""
+    return int(froude_gaits(np.asarray(v_cmd, dtype=float), run_froude))
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """Evaluate a trained π_L in the training env (batched, estimator in the loop, no ROS).
 
-    python -m lta_policies.evaluate locomotion --policy PATH [--protocol fig3a|gaits] [--variant bio]
-        [--out DIR] [--seed S] [--threads N]
+    python -m lta_policies.evaluate locomotion --policy PATH
+        [--protocol fig3a|gaits|fig4|sideways|stops|fig3c] [--variant bio] [--out DIR] [--seed S] [--threads N]
 
 ``fig3a`` (default): the paper's Figure 3a study (lta_policies.fig3a): a CSV with the authors'
 columns and a markdown table side by side with the paper's numbers, plus a per-gait table.
@@ -11,6 +11,11 @@ with a zero command). Per gait it prints: contact-schedule match (actual contact
 mean velocity error ||v - v_cmd|| over (v_x, v_y, ω_z), forward-velocity error, and falls per
 robot-minute; and the estimator's accuracy on these walking robots (velocity RMSE, height RMSE,
 tilt error, contact accuracy), the figures the estimator issue asks to re-run with a policy.
+
+``fig4``, ``sideways``, ``stops``, ``fig3c``: command profiles replayed (lta_policies.profiles):
+the paper's Figure 4 command with each gait held and with the froude rule on flat and h2; trot
+sideways at ±0.2 and ±0.4 m/s; stops from 1.0, 1.5 and 2.5 m/s; Figure 3c's trot over 0.05 m
+bars. Each prints a markdown table (written to --out too, with a JSON; fig3c also a plot).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
 from lta_policies.metrics import contact_error, velocity_error
 from lta_policies.ppo_config import export_actor, load_actor
+from lta_policies.profiles import PAPER_DATA
 
 WARMUP_S = 1.0  # skip the first second after a (re)start: the gait is still being entered
 
@@ -109,14 +115,45 @@ def format_result(result: dict) -> str:
     return "\n".join(lines)
 
 
+def run_profile(args) -> int:
+    """The replayed command profiles: print the table, write it and its JSON to --out."""
+    from lta_policies import profiles
+
+    actor = actor_from_file(args.policy)
+    args.out.mkdir(parents=True, exist_ok=True)
+    name = f"{args.protocol}_{args.variant}"
+    if args.protocol == "fig4":
+        result = profiles.fig4(actor, args.variant, args.seed, args.threads, paper_data=args.paper_data)
+        text = profiles.format_fig4(result)
+    elif args.protocol == "fig3c":
+        png = args.out / f"{name}.png"
+        result = profiles.fig3c(actor, args.variant, args.seed, args.threads, png, paper_data=args.paper_data)
+        text = f"### Figure 3c\n\n{json.dumps(result, indent=2)}\n\nplot: {png}\n"
+    else:
+        side = profiles.sideways(actor, args.variant, args.seed, args.threads) if args.protocol == "sideways" else {}
+        stop = profiles.stops(actor, args.variant, args.seed, args.threads) if args.protocol == "stops" else {}
+        result = {"sideways": side, "stops": stop}
+        text = profiles.format_profiles(side, stop)
+    print(text)
+    (args.out / f"{name}.md").write_text(text)
+    (args.out / f"{name}.json").write_text(json.dumps({"policy": str(args.policy), "seed": args.seed, **result},
+                                                      indent=2))
+    print(f"[evaluate] wrote {args.out}/{name}.md and .json")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m lta_policies.evaluate", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("policy_kind", choices=["locomotion"], metavar="locomotion", help="which policy: π_L")
     parser.add_argument("--policy", type=Path, required=True,
                         help="deployment weights (e.g. lta_policies/data/pi_L_bio.pt) or a model_<it>.pt checkpoint")
-    parser.add_argument("--protocol", choices=["fig3a", "gaits"], default="fig3a", help="default: fig3a")
-    parser.add_argument("--out", type=Path, default=Path("runs/eval"), help="fig3a: where the CSV and markdown go")
+    parser.add_argument("--protocol", choices=["fig3a", "gaits", "fig4", "sideways", "stops", "fig3c"],
+                        default="fig3a", help="default: fig3a")
+    parser.add_argument("--out", type=Path, default=Path("runs/eval"),
+                        help="where the tables (CSV, markdown, JSON) and plots go (default: runs/eval)")
+    parser.add_argument("--paper-data", type=Path, default=PAPER_DATA,
+                        help=f"the authors' figure data, for fig4 and fig3c (default: {PAPER_DATA})")
     parser.add_argument("--variant", choices=VARIANTS, default="bio", help="the variant it was trained as")
     parser.add_argument("--robots-per-gait", type=int, default=8, help="gaits: robots holding each gait (default: 8)")
     parser.add_argument("--seconds", type=float, default=10.0, help="gaits: simulated seconds (default: 10)")
@@ -139,6 +176,8 @@ def main(argv: list[str] | None = None) -> int:
         print(run_protocol(actor_from_file(args.policy), args.variant, args.out, args.seed, args.threads, terrains)[0])
         print(f"[evaluate] wrote {args.out}/fig3a_{args.variant}.csv and .md")
         return 0
+    if args.protocol in ("fig4", "sideways", "stops", "fig3c"):
+        return run_profile(args)
     result = evaluate(args.policy, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)
     print(format_result(result))
     if args.json:

@@ -6,7 +6,8 @@
 
 Recipes: "flat" is the paper's: flat ground, Supplementary Table 4's commands (v_x 0-1.5 m/s,
 no v_y). "robust" (ours) adds a terrain curriculum (lta_policies.curriculum) and per-gait command
-ranges up to 2.5 m/s with v_y (commands.WIDE_COMMANDS).
+ranges up to 2.5 m/s with v_y (commands.WIDE_COMMANDS), and the swing feet's height error of r_f
+scaled by 5 cm (rewards.RewardWeights.foot_height_scale).
 
 Runs write to runs/<policy>_<variant>_<date>_<time>/: TensorBoard logs, checkpoints
 (model_<it>.pt, actor, critic, optimiser and observation normalisers) every --save-interval
@@ -44,6 +45,7 @@ from lta_policies.commands import WIDE_COMMANDS, CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
 from lta_policies.ppo_config import export_actor, install_std_floor, ppo_runner_config
+from lta_policies.rewards import RewardWeights
 from lta_policies.warm_start import freeze_actor, is_deployment_file, load_deployed_actor
 
 INIT_STD = 0.5  # ours: q* = 0.8 a + q0, so std 1 would be 0.8 rad of joint noise
@@ -71,8 +73,9 @@ def git_commit() -> str:
 
 
 PRECISIONS = ("fp32", "bf16")
-# Recipe -> (terrain, commands) of the training env.
-RECIPES = {"flat": ("flat", CommandConfig()), "robust": ("curriculum", WIDE_COMMANDS)}
+# Recipe -> (terrain, commands, reward weights) of the training env.
+RECIPES = {"flat": ("flat", CommandConfig(), RewardWeights()),
+           "robust": ("curriculum", WIDE_COMMANDS, RewardWeights(foot_height_scale=0.05))}
 DEFAULT_CRITIC_WARMUP = 50   # iterations; a fresh critic's values are noise before that
 
 
@@ -195,9 +198,9 @@ def main(argv: list[str] | None = None) -> int:
     seed = args.seed + rank  # each rank its own robots and noise
     torch.manual_seed(seed)
     torch.set_num_threads(args.threads)
-    terrain, commands = RECIPES[args.recipe]
-    env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
-                                  seed=seed, device=device, terrain=terrain, commands=commands)
+    terrain, commands, weights = RECIPES[args.recipe]
+    env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads, seed=seed,
+                                  device=device, terrain=terrain, commands=commands, weights=weights)
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,

@@ -92,3 +92,51 @@ def test_curves_plot_runs_side_by_side(tmp_path, capsys):
     assert "b: last 10 iterations: mean reward 55.500" in printed
     with pytest.raises(SystemExit, match="no TensorBoard event file"):
         curves_main([str(tmp_path / "plot"), "-o", str(out)])
+
+
+def test_training_starts_from_shipped_weights_and_holds_the_actor_while_the_critic_warms_up(tmp_path):
+    import torch
+
+    from lta_policies import SHIPPED_LOCOMOTION_POLICY
+    from lta_policies.ppo_config import load_actor
+    from lta_policies.warm_start import freeze_actor, is_deployment_file, load_deployed_actor
+
+    assert is_deployment_file(SHIPPED_LOCOMOTION_POLICY)
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=8, threads=1, terrain="curriculum"))
+    runner = make_runner(env, steps=8, log_dir=None, device="cpu")
+    load_deployed_actor(runner, SHIPPED_LOCOMOTION_POLICY)
+    obs = env.get_observations()
+    shipped = load_actor(SHIPPED_LOCOMOTION_POLICY)
+    actor = runner.alg.get_policy()
+    with torch.no_grad():
+        torch.testing.assert_close(actor(obs), shipped(obs["policy"]))
+    assert actor.distribution.std_param.min().item() == pytest.approx(
+        torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)["train_std"].min().item())
+
+    def snapshot():
+        return ([p.detach().clone() for p in actor.parameters()],
+                [p.detach().clone() for p in runner.alg.critic.parameters()])
+
+    freeze_actor(runner, iterations=1)
+    before = snapshot()
+    runner.learn(num_learning_iterations=1)
+    held = snapshot()
+    assert all(torch.equal(a, b) for a, b in zip(before[0], held[0]))          # actor as shipped
+    assert not all(torch.equal(a, b) for a, b in zip(before[1], held[1]))      # the critic learnt
+    runner.learn(num_learning_iterations=1)
+    assert not all(torch.equal(a, b) for a, b in zip(held[0], snapshot()[0]))  # warm-up over
+
+
+def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, capsys):
+    from lta_policies import SHIPPED_LOCOMOTION_POLICY
+
+    assert train_main([*SMALL, "--recipe", "robust", "--iterations", "2", "--critic-warmup", "1",
+                       "--init-from", str(SHIPPED_LOCOMOTION_POLICY), "--runs-dir", str(tmp_path)]) == 0
+    assert "critic warm-up: the first 1 iterations" in capsys.readouterr().out
+    (run,) = tmp_path.iterdir()
+    session = json.loads((run / "provenance.json").read_text())["sessions"][0]
+    assert session["recipe"] == "robust" and session["critic_warmup"] == 1 and session["start_iteration"] == 0
+    config = json.loads((run / "config.json").read_text())
+    assert config["env"]["terrain"] == "curriculum" and config["env"]["commands"]["lateral_share"] > 0
+    with pytest.raises(SystemExit):
+        train_main([*SMALL, "--iterations", "2", "--critic-warmup", "2", "--runs-dir", str(tmp_path)])

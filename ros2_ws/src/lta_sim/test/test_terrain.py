@@ -6,8 +6,9 @@ import pytest
 
 from lta_sim.constants import NOMINAL_BASE_HEIGHT, NOMINAL_Q
 from lta_sim.model import FOOT_FRICTION, build_model, model_index
-from lta_sim.terrain import (FRACTAL_MAX_HEIGHT, LOW_FRICTION, LOW_FRICTION_PATCH, STEP_HEIGHT,
-                             TERRAINS, make_terrain)
+from lta_sim.terrain import (CURRICULUM_BAND_WIDTH, CURRICULUM_HALF_SIZE, CURRICULUM_MAX_HEIGHTS,
+                             FRACTAL_MAX_HEIGHT, HALF_SIZE, LOW_FRICTION, LOW_FRICTION_PATCH, STEP_HEIGHT,
+                             TERRAINS, curriculum_level_at, make_terrain)
 
 
 def _ray_heights(terrain, xy):
@@ -61,6 +62,43 @@ def test_height_function_matches_mujoco_surface(name):
     xy = np.column_stack([rng.uniform(-1.0, 4.0, 60), rng.uniform(-1.5, 1.5, 60)])
     np.testing.assert_allclose(terrain.height(xy[:, 0], xy[:, 1]), _ray_heights(terrain, xy),
                                atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["h1", "curriculum"])
+def test_ground_goes_on_flat_beyond_the_heightfield(name):
+    terrain = make_terrain(name, seed=5)
+    edge = terrain.half_size
+    # Across each edge and far beyond it: MuJoCo's surface, and the flat frame outside.
+    xy = np.array([[edge - 0.3, 0.7], [edge + 0.3, 0.7], [edge + 40.0, -3.0], [-edge - 5.0, 2.0],
+                   [1.0, edge + 0.2], [-2.0, -edge - 60.0], [edge + 10.0, edge + 10.0]])
+    heights = terrain.height(xy[:, 0], xy[:, 1])
+    np.testing.assert_allclose(heights, _ray_heights(terrain, xy), atol=1e-6)
+    assert np.all(heights[1:] == 0.0)
+
+
+def test_a_robot_walks_off_the_heightfield_onto_ground():
+    from lta_sim.backend import MujocoBackend
+
+    backend = MujocoBackend(num_envs=1, terrain="h1", seed=2)
+    backend.reset(env_ids=np.array([0]), base_xy=np.array([[HALF_SIZE + 1.0, 0.0]]))
+    for _ in range(100):
+        _, truth = backend.step(np.tile(NOMINAL_Q, (1, 1)))
+    assert not truth.fallen[0] and abs(truth.base_position[0, 2] - truth.base_height[0]) < 1e-9
+    assert truth.base_height[0] > 0.8 * NOMINAL_BASE_HEIGHT
+
+
+def test_curriculum_bands_rise_in_roughness_along_y():
+    terrain = make_terrain("curriculum", seed=1)
+    n = terrain.heights.shape[0]
+    y = np.linspace(-CURRICULUM_HALF_SIZE, CURRICULUM_HALF_SIZE, n)
+    level = curriculum_level_at(y)
+    assert level[0] == 0 and level[-1] == len(CURRICULUM_MAX_HEIGHTS) - 1
+    for k, top in enumerate(CURRICULUM_MAX_HEIGHTS):
+        band = terrain.heights[level == k]
+        assert band.shape[0] == pytest.approx(CURRICULUM_BAND_WIDTH / (2 * CURRICULUM_HALF_SIZE) * n, abs=1)
+        # Each band peaks near its level's height (the field's own peak is 1 before scaling).
+        assert band.max() <= top + 1e-12 and band.max() >= 0.6 * top
+    assert curriculum_level_at(np.array([-1e3, 1e3])).tolist() == [0, len(CURRICULUM_MAX_HEIGHTS) - 1]
 
 
 def test_steps_are_rectangular_bars_of_spec_height():

@@ -1,0 +1,347 @@
+"""Command profiles replayed in the batched training env (no ROS): Figure 4, sideways, stops, Figure 3c.
+
+- ``fig4``: the velocity command of the authors' data_fig4_gs_unified_flat.csv (25 s, v_x up to
+  2.5 m/s, ω_z ±0.95 rad/s, steps to zero; shipped as the command script data/fig4_command.csv,
+  which the ROS stack plays too), one robot per gait held and one with the froude rule,
+  on flat ground and on h2. Per robot: CoT, τ_%, W_ext, contact error, cmd_err (|x| + |y| + |yaw|
+  mean errors, as in the authors' files) and falls, beside the authors' π_G and trot held.
+- ``sideways``: trot at v_y = ±0.2 and ±0.4 m/s, on flat ground and h1: the mean |v_y - v_y_cmd|
+  after the first 2 s, and falls.
+- ``stops``: the froude rule ramps to 1.0, 1.5 or 2.5 m/s, holds, and the command steps to zero:
+  falls, and the time until the robot stands still.
+- ``fig3c``: trot at 0.5 m/s over the 0.05 m bars (``steps`` terrain); base height, orientation
+  error and foot heights against the authors' data_fig3_fig3c_pi_bio.csv.
+
+Sensor noise is on, the robot is nominal (no randomisation), as in the Figure 3a protocol. The
+authors' figures come from their files in ``paper_data`` (default: shared/paper_data beside the
+repository); without them our figures stand alone.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lta_bgs.gaits import NAMES, STAND, TROT
+from lta_policies import DATA_DIR
+from lta_policies.commands import AUTO, froude_gaits, load_script
+from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
+from lta_policies.fig3a import MOVING_GAITS, NOMINAL
+from lta_policies.metrics import (ExternalWork, contact_error, cost_of_transport, mechanical_energy,
+                                  torque_saturation)
+from lta_sim import constants as C
+
+PAPER_DATA = Path(__file__).resolve().parents[4].parent / "shared" / "paper_data"
+FIG4_COMMAND = DATA_DIR / "fig4_command.csv"
+FIG4_FILES = {"pi_G, flat": "data_fig4_gs_unified_flat.csv", "trot held, flat": "data_fig4_trot_flat.csv",
+              "pi_G, rough": "data_fig4_gs_unified_terr.csv"}
+FIG4_TERRAINS = ("flat", "h2")
+SIDEWAYS_VY = (0.4, -0.4, 0.2, -0.2)
+SIDEWAYS_TERRAINS = ("flat", "h1")
+SIDEWAYS_SETTLE_S = 2.0       # the first seconds of a sideways run are the robot getting there
+SIDEWAYS_SECONDS = 8.0
+STOP_SPEEDS = (1.0, 1.5, 2.5)
+STOP_RAMP_S, STOP_HOLD_S, STOP_AFTER_S = 3.0, 3.0, 4.0
+STILL_SPEED = 0.1             # [m/s]: standing still after a stop
+FIG3C_SECONDS = 7.0
+FIG3C_SPEED = 0.5
+
+
+def read_columns(path: Path) -> dict[str, np.ndarray]:
+    """A CSV with a header row as float columns."""
+    if not path.is_file():
+        raise FileNotFoundError(f"no such data file: {path}")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {key: np.array([float(r[key]) for r in rows]) for key in rows[0]}
+
+
+class ReplayCommands:
+    """Robot i follows the command series ``v_cmd[i]`` (T, 3) sampled at ``times`` (T,), held
+    between samples; its gait is ``modes[i]``, a gait id held or AUTO for the froude rule."""
+
+    def __init__(self, times: np.ndarray, v_cmd: np.ndarray, modes: np.ndarray) -> None:
+        self.times = np.asarray(times, dtype=float)
+        self.series = np.asarray(v_cmd, dtype=float)
+        self.modes = np.asarray(modes)
+        if self.series.shape != (len(self.modes), len(self.times), 3):
+            raise ValueError(f"v_cmd must be (robots, samples, 3) = ({len(self.modes)}, {len(self.times)}, 3), "
+                             f"got {self.series.shape}")
+        self.v_cmd = self.series[:, 0].copy()
+        self.gait = np.where(self.modes == AUTO, STAND, self.modes)
+
+    def reset(self, ids: np.ndarray) -> None:
+        """Replays run on the robot's clock: nothing to reset."""
+
+    def update(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        k = np.clip(np.searchsorted(self.times, np.round(t, 6), side="right") - 1, 0, len(self.times) - 1)
+        self.v_cmd = self.series[np.arange(len(k)), k]
+        self.gait = np.where(self.modes == AUTO, froude_gaits(self.v_cmd), self.modes)
+        return self.v_cmd, self.gait
+
+
+@dataclass
+class Replay:
+    """What one replay recorded, per robot (rows) and tick (columns) until each robot's first fall."""
+
+    t: np.ndarray                 # (T,)
+    v_cmd: np.ndarray             # (N, T, 3)
+    v_actual: np.ndarray          # (N, T, 3) [v_x, v_y body, ω_z]
+    cot: np.ndarray               # (N, T), NaN where |v_cmd| = 0
+    torque_saturation: np.ndarray
+    external_work: np.ndarray
+    contact_error: np.ndarray
+    gait: np.ndarray              # (N, T) the scheduler's gait
+    base_height: np.ndarray
+    tilt: np.ndarray              # (N, T, 2) roll, pitch [rad]
+    foot_height: np.ndarray       # (N, T, 4) above the ground under each foot [m]
+    base_x: np.ndarray            # (N, T) world x [m]
+    fell_at: np.ndarray           # (N,) tick of the first fall, or T
+
+    def live(self) -> np.ndarray:
+        """(N, T) ticks before each robot's first fall."""
+        return np.arange(len(self.t))[None, :] < self.fell_at[:, None]
+
+
+def roll_pitch(quaternion: np.ndarray) -> np.ndarray:
+    w, x, y, z = quaternion.T
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    return np.stack([roll, pitch], axis=1)
+
+
+def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds: float, seed: int,
+           threads: int) -> Replay:
+    """Run ``commands`` for ``seconds`` on ``terrain``, one robot per command row."""
+    n = len(commands.modes)
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed,
+                                            episode_seconds=seconds + 1.0, terrain=terrain,
+                                            randomization=NOMINAL), commands=commands)
+    steps = int(round(seconds / env.dt))
+    keys = ("v_cmd", "v_actual", "cot", "torque_saturation", "external_work", "contact_error", "gait",
+            "base_height", "tilt", "foot_height", "base_x")
+    out = {k: [] for k in keys}
+    work = ExternalWork(n)
+    fell_at = np.full(n, steps)
+    last_phase = env.reference.phase[:, 0].copy()
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for k in range(steps):
+            obs, _, done, extras = env.step(actor(obs["policy"]))
+            fell = done.numpy() & ~extras["time_outs"].numpy()
+            fell_at = np.where(fell & (fell_at == steps), k, fell_at)
+            truth, sensor, ref, v_cmd = env.truth, env.sensor, env.reference, env.v_cmd
+            kinetic, potential = mechanical_energy(C.TOTAL_MASS, C.TRUNK_INERTIA, truth.base_linear_velocity,
+                                                   truth.base_angular_velocity, truth.base_height)
+            restart = ref.phase[:, 0] < last_phase   # the leading leg's phase wrapped
+            last_phase = ref.phase[:, 0].copy()
+            out["v_cmd"].append(v_cmd.copy())
+            out["v_actual"].append(np.concatenate([truth.base_linear_velocity_body[:, :2],
+                                                   truth.base_angular_velocity[:, 2:3]], axis=1))
+            out["cot"].append(cost_of_transport(sensor.tau, sensor.q_dot, v_cmd))
+            out["torque_saturation"].append(torque_saturation(sensor.tau))
+            out["external_work"].append(work.update(kinetic, potential, restart))
+            out["contact_error"].append(contact_error(truth.foot_contact, ref.contact_ref))
+            out["gait"].append(ref.gait.copy())
+            out["base_height"].append(truth.base_height.copy())
+            out["tilt"].append(roll_pitch(truth.base_quaternion))
+            out["foot_height"].append(truth.foot_position[..., 2] - truth.foot_ground_height - C.FOOT_RADIUS)
+            out["base_x"].append(truth.base_position[:, 0].copy())
+    env.backend.close()
+    arrays = {k: np.stack(v, axis=1) for k, v in out.items()}
+    return Replay(t=env.dt * np.arange(1, steps + 1), fell_at=fell_at, **arrays)
+
+
+def summarise(rec: Replay, i: int) -> dict:
+    """The Figure 4 figures of robot i over its ticks before any fall."""
+    live = rec.live()[i]
+    fell = bool(rec.fell_at[i] < len(rec.t))
+    fell_at = {"fell_at_s": float(rec.t[rec.fell_at[i]]) if fell else None}
+    if not live.any():
+        return {"falls": 1, **fell_at}
+    err = np.abs(rec.v_actual[i, live] - rec.v_cmd[i, live]).mean(axis=0)
+    cot = rec.cot[i, live]
+    return {
+        "cot": float(np.nanmean(cot)) if np.isfinite(cot).any() else float("nan"),
+        "torque_saturation": float(rec.torque_saturation[i, live].mean()),
+        "external_work": float(rec.external_work[i, live].mean()),
+        "contact_error_pct": float(100 * rec.contact_error[i, live].mean()),
+        "cmd_err": float(err.sum()),
+        "falls": int(fell), **fell_at,
+    }
+
+
+def authors_fig4(paper_data: Path) -> dict[str, dict]:
+    """The same figures from the authors' Figure 4 files (their CoT, musculoskeletal, MWE and
+    stability columns: their units); empty without the files."""
+    table = {}
+    for label, name in FIG4_FILES.items():
+        if not (paper_data / name).is_file():
+            continue
+        d = read_columns(paper_data / name)
+        table[label] = {"cot": float(d["CoT"].mean()), "torque_saturation": float(d["musculoskeletal"].mean()),
+                        "external_work": float(d["MWE"].mean()), "contact_error_pct": float(d["stability"].mean()),
+                        "cmd_err": float(d["cmd_err"].mean()), "falls": int(d["failed"].max())}
+    return table
+
+
+def fig4(actor, variant: str, seed: int, threads: int, terrains=FIG4_TERRAINS, paper_data: Path = PAPER_DATA,
+         seconds: float | None = None) -> dict:
+    """``seconds``: replay only the start of the command (tests); default all of it."""
+    script = load_script(FIG4_COMMAND)
+    times = np.array([step.t for step in script])
+    series = np.array([[step.vx, step.vy, step.wz] for step in script])
+    seconds = float(times[-1]) if seconds is None else seconds
+    modes = np.array([AUTO, *MOVING_GAITS])
+    labels = ["froude rule", *(f"{NAMES[g]} held" for g in MOVING_GAITS)]
+    result = {"ours": {}, "authors": authors_fig4(paper_data), "seconds": seconds}
+    for terrain in terrains:
+        commands = ReplayCommands(times, np.broadcast_to(series, (len(modes), *series.shape)), modes)
+        rec = replay(actor, variant, terrain, commands, seconds, seed, threads)
+        result["ours"][terrain] = {label: summarise(rec, i) for i, label in enumerate(labels)}
+    return result
+
+
+def format_fig4(result: dict) -> str:
+    head = "| run | CoT | τ_% | W_ext | contact error % | cmd_err | falls |"
+    lines = [f"### Figure 4 command replayed, {result['seconds']:.0f} s (ours; CoT, τ_% and W_ext as "
+             "lta_policies.metrics defines them; figures over the ticks before a fall)", "", head, "|---|---|---|---|---|---|---|"]
+
+    def row(label: str, r: dict) -> str:
+        falls = f"{r['falls']} (at {r['fell_at_s']:.2f} s)" if r.get("fell_at_s") is not None else str(r["falls"])
+        if "cot" not in r:
+            return f"| {label} | fell at once | | | | | {falls} |"
+        return (f"| {label} | {r['cot']:.3f} | {r['torque_saturation']:.4f} | {r['external_work']:.3f} | "
+                f"{r['contact_error_pct']:.1f} | {r['cmd_err']:.3f} | {falls} |")
+
+    for terrain, runs in result["ours"].items():
+        lines += [row(f"{terrain}: {label}", r) for label, r in runs.items()]
+    if result["authors"]:
+        lines += ["", "The authors' files (their own units for CoT, τ_% and W_ext; contact error and cmd_err "
+                  "compare):", "", head, "|---|---|---|---|---|---|---|"]
+        lines += [row(label, r) for label, r in result["authors"].items()]
+    return "\n".join(lines) + "\n"
+
+
+def sideways(actor, variant: str, seed: int, threads: int, terrains=SIDEWAYS_TERRAINS) -> dict:
+    times = np.array([0.0, 0.5])
+    series = np.array([[[0.0, 0.0, 0.0], [0.0, vy, 0.0]] for vy in SIDEWAYS_VY])
+    commands = lambda: ReplayCommands(times, series, np.full(len(SIDEWAYS_VY), TROT))  # noqa: E731
+    result = {}
+    for terrain in terrains:
+        rec = replay(actor, variant, terrain, commands(), SIDEWAYS_SECONDS, seed, threads)
+        settled = rec.live() & (rec.t >= SIDEWAYS_SETTLE_S)[None, :]
+        result[terrain] = {}
+        for i, vy in enumerate(SIDEWAYS_VY):
+            mask = settled[i]
+            error = np.abs(rec.v_actual[i, mask, 1] - vy).mean() if mask.any() else float("nan")
+            drift = np.abs(rec.v_actual[i, mask, 0]).mean() if mask.any() else float("nan")
+            result[terrain][f"{vy:+.1f}"] = {"vy_error": float(error), "vx_drift": float(drift),
+                                             "falls": int(rec.fell_at[i] < len(rec.t))}
+    return result
+
+
+def stops(actor, variant: str, seed: int, threads: int, terrains=SIDEWAYS_TERRAINS) -> dict:
+    dt = C.CONTROL_DT
+    stop_at = STOP_RAMP_S + STOP_HOLD_S
+    seconds = stop_at + STOP_AFTER_S
+    times = dt * np.arange(int(round(seconds / dt)))
+    ramp = np.clip(times / STOP_RAMP_S, 0.0, 1.0) * (times < stop_at)
+    series = np.zeros((len(STOP_SPEEDS), len(times), 3))
+    series[:, :, 0] = np.asarray(STOP_SPEEDS)[:, None] * ramp[None, :]
+    result = {}
+    for terrain in terrains:
+        rec = replay(actor, variant, terrain, ReplayCommands(times, series, np.full(len(STOP_SPEEDS), AUTO)),
+                     seconds, seed, threads)
+        result[terrain] = {}
+        for i, speed in enumerate(STOP_SPEEDS):
+            live, fell = rec.live()[i], rec.fell_at[i] < len(rec.t)
+            speed_xy = np.linalg.norm(rec.v_actual[i, :, :2], axis=1)
+            moving = np.flatnonzero((rec.t >= stop_at) & (speed_xy > STILL_SPEED))
+            still_after = float("nan") if fell else (rec.t[moving[-1]] - stop_at + dt if len(moving) else 0.0)
+            before_stop = live & (rec.t > stop_at - 1.0) & (rec.t < stop_at)
+            reached = float(rec.v_actual[i, before_stop, 0].mean()) if before_stop.any() else float("nan")
+            result[terrain][f"{speed:.1f}"] = {"speed_reached": reached, "still_after_s": float(still_after),
+                                               "falls": int(fell), "fell_at_s": float(rec.t[rec.fell_at[i]]) if fell else None,
+                                               "stood": bool(not fell and rec.gait[i, -1] == STAND)}
+    return result
+
+
+def format_profiles(side: dict, stop: dict) -> str:
+    lines = []
+    if side:
+        lines += [f"### Sideways: trot at v_x = 0 and v_y as commanded (means over t >= {SIDEWAYS_SETTLE_S:.0f} s)",
+                  "", "| terrain | v_y cmd | mean abs v_y error | mean abs v_x drift | falls |", "|---|---|---|---|---|"]
+        for terrain, runs in side.items():
+            lines += [f"| {terrain} | {vy} | {r['vy_error']:.3f} | {r['vx_drift']:.3f} | {r['falls']} |"
+                      for vy, r in runs.items()]
+        lines.append("")
+    if stop:
+        lines += [f"### Stops: froude rule, ramp to the speed over {STOP_RAMP_S:.0f} s, hold {STOP_HOLD_S:.0f} s, "
+                  "then the command steps to zero", "",
+                  "| terrain | speed cmd | speed reached | still (< 0.1 m/s) after [s] | in stand at the end | falls |",
+                  "|---|---|---|---|---|---|"]
+        for terrain, runs in stop.items():
+            lines += [f"| {terrain} | {s} | {r['speed_reached']:.2f} | "
+                      f"{'fell at %.2f s' % r['fell_at_s'] if r['falls'] else '%.2f' % r['still_after_s']} | "
+                      f"{'yes' if r['stood'] else 'no'} | {r['falls']} |" for s, r in runs.items()]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def fig3c(actor, variant: str, seed: int, threads: int, out_png: Path, paper_data: Path = PAPER_DATA) -> dict:
+    """Trot at 0.5 m/s over the bars; a plot beside the authors' run, and summary figures."""
+    times = np.array([0.0])
+    commands = ReplayCommands(times, np.array([[[FIG3C_SPEED, 0.0, 0.0]]]), np.array([TROT]))
+    rec = replay(actor, variant, "steps", commands, FIG3C_SECONDS, seed, threads)
+    path = paper_data / "data_fig3_fig3c_pi_bio.csv"
+    paper = read_columns(path) if path.is_file() else None
+    ours_tilt = np.degrees(np.linalg.norm(rec.tilt[0], axis=1))
+    live = rec.live()[0]
+    result = {"falls": int(rec.fell_at[0] < len(rec.t)),
+              "distance_m": float(rec.base_x[0, live][-1] - rec.base_x[0, 0]),
+              "base_height_mean": float(rec.base_height[0, live].mean()),
+              "base_height_std": float(rec.base_height[0, live].std()),
+              "tilt_deg_mean": float(ours_tilt[live].mean()), "tilt_deg_max": float(ours_tilt[live].max())}
+    paper_tilt = None
+    if paper is not None:
+        paper_tilt = np.degrees(np.hypot(paper["base_ang_roll"], paper["base_ang_pitch"]))
+        result["authors"] = {"base_height_mean": float(paper["base_pos_z"].mean()),
+                             "base_height_std": float(paper["base_pos_z"].std()),
+                             "tilt_deg_mean": float(paper_tilt.mean()), "tilt_deg_max": float(paper_tilt.max())}
+    _plot_fig3c(rec, paper, ours_tilt, paper_tilt, out_png)
+    return result
+
+
+def _plot_fig3c(rec: Replay, paper: dict, ours_tilt: np.ndarray, paper_tilt: np.ndarray, out_png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = [(rec.t, rec.base_height[0], ours_tilt, rec.foot_height[0], "ours (MuJoCo)")]
+    if paper is not None:
+        runs.append((paper["time"], paper["base_pos_z"], paper_tilt,
+                     np.stack([paper[f"{leg}_foot_pos_z"] for leg in C.LEG_NAMES], axis=1),
+                     "authors (data_fig3_fig3c_pi_bio.csv)"))
+    fig, axes = plt.subplots(3, len(runs), sharex=True, squeeze=False, figsize=(5.5 * len(runs), 7))
+    for col, (t, height, tilt, feet, title) in enumerate(runs):
+        axes[0, col].plot(t, height)
+        axes[0, col].set_title(title)
+        axes[1, col].plot(t, tilt)
+        for leg, name in enumerate(C.LEG_NAMES):
+            axes[2, col].plot(t, feet[:, leg], label=name, lw=0.8)
+        axes[2, col].set_xlabel("time [s]")
+    axes[0, 0].set_ylabel("base height [m]")
+    axes[1, 0].set_ylabel("orientation error [deg]")
+    axes[2, 0].set_ylabel("foot height [m]")
+    axes[2, -1].legend(loc="upper right", ncol=4, fontsize=7)
+    fig.suptitle(f"Figure 3c: trot at {FIG3C_SPEED} m/s over 0.05 m bars")
+    fig.tight_layout()
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)

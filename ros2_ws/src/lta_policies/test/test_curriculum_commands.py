@@ -1,0 +1,98 @@
+"""The robust recipe's parts: the terrain curriculum, per-gait command ranges with v_y."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from lta_bgs.gaits import NUM_GAITS, STAND, TROT
+from lta_policies.commands import WIDE_COMMANDS, CommandConfig, RandomCommands
+from lta_policies.curriculum import NUM_LEVELS, TerrainCurriculum
+from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
+from lta_sim.terrain import CURRICULUM_BAND_WIDTH, CURRICULUM_HALF_SIZE, curriculum_level_at
+
+
+def test_levels_rise_on_a_full_episode_fall_on_a_fall_and_stay_in_range():
+    curriculum = TerrainCurriculum(6, np.random.default_rng(0), initial_max_level=0)
+    assert (curriculum.levels == 0).all()
+    ids = np.arange(6)
+    curriculum.update(ids, np.array([False, False, False, True, True, True]))
+    assert curriculum.levels.tolist() == [1, 1, 1, 0, 0, 0]          # no level below 0
+    curriculum.levels[:] = NUM_LEVELS - 1
+    curriculum.update(np.array([0, 1]), np.array([True, False]))
+    assert curriculum.levels[0] == NUM_LEVELS - 2
+    assert 0 <= curriculum.levels[1] < NUM_LEVELS                    # mastered: a random level
+    with pytest.raises(ValueError, match="initial_max_level"):
+        TerrainCurriculum(2, np.random.default_rng(0), initial_max_level=NUM_LEVELS)
+
+
+def test_mastering_the_top_level_sends_robots_across_all_levels():
+    curriculum = TerrainCurriculum(4000, np.random.default_rng(1))
+    curriculum.levels[:] = NUM_LEVELS - 1
+    curriculum.update(np.arange(4000), np.zeros(4000, dtype=bool))
+    counts = np.bincount(curriculum.levels, minlength=NUM_LEVELS)
+    assert counts.min() > 0.6 * 4000 / NUM_LEVELS
+
+
+def test_robots_spawn_on_their_levels_band_facing_along_it():
+    curriculum = TerrainCurriculum(40, np.random.default_rng(2))
+    curriculum.levels[:] = np.arange(40) % NUM_LEVELS
+    xy, yaw = curriculum.spawn(np.arange(40))
+    np.testing.assert_array_equal(curriculum_level_at(xy[:, 1]), curriculum.levels)
+    assert np.all(np.abs(xy[:, 0]) < CURRICULUM_HALF_SIZE) and np.all(np.abs(yaw) < 0.5)
+    centre = -CURRICULUM_HALF_SIZE + (curriculum.levels + 0.5) * CURRICULUM_BAND_WIDTH
+    assert np.all(np.abs(xy[:, 1] - centre) <= 1.0)
+
+
+def test_the_env_spawns_on_the_bands_and_logs_the_mean_level():
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=8, threads=1, terrain="curriculum", episode_seconds=0.05))
+    levels = env.curriculum.levels.copy()
+    assert levels.max() <= 3     # the first levels: flat up to h1-like
+    np.testing.assert_array_equal(curriculum_level_at(env.truth.base_position[:, 1]), levels)
+    for _ in range(env.max_episode_length):
+        _, _, done, extras = env.step(torch.zeros(8, 12))
+    assert done.all() and extras["time_outs"].all()
+    # Every robot ran its (short) episode out: one level up, spawned on the new band.
+    np.testing.assert_array_equal(env.curriculum.levels, levels + 1)
+    np.testing.assert_array_equal(curriculum_level_at(env.truth.base_position[:, 1]), env.curriculum.levels)
+    assert extras["log"]["/episode/terrain_level"] == pytest.approx(env.curriculum.levels.mean())
+
+
+def _sample(cfg: CommandConfig, n: int = 3000, seconds: float = 20.0):
+    commands = RandomCommands(n, 0.01, np.random.default_rng(3), cfg)
+    commands.reset(np.arange(n))
+    v, g = [], []
+    for t in np.arange(0.0, seconds, 0.05):
+        v_cmd, gait = commands.update(np.full(n, t))
+        v.append(v_cmd.copy())
+        g.append(gait.copy())
+    return np.concatenate(v), np.concatenate(g)
+
+
+def test_table_4_commands_have_no_v_y_and_v_x_up_to_1_5():
+    v, gait = _sample(CommandConfig(), n=500)
+    assert np.all(v[:, 1] == 0) and v[:, 0].min() >= 0 and 1.4 < v[:, 0].max() <= 1.5
+    assert np.all(v[gait == STAND] == 0)
+
+
+def test_wide_commands_follow_each_gaits_range():
+    v, gait = _sample(WIDE_COMMANDS)
+    vx_max, vy_max = np.asarray(WIDE_COMMANDS.vx_max_by_gait), np.asarray(WIDE_COMMANDS.vy_max_by_gait)
+    assert np.all(v[:, 0] <= vx_max[gait] + 1e-12) and np.all(np.abs(v[:, 1]) <= vy_max[gait] + 1e-12)
+    assert np.all(v[gait == STAND] == 0)
+    for g in range(NUM_GAITS):
+        if vx_max[g] > 0:   # each range is used up to near its end
+            assert v[gait == g, 0].max() > 0.9 * vx_max[g]
+    trot = v[gait == TROT]
+    assert np.abs(trot[:, 1]).max() > 0.45 and 0.3 < np.mean(trot[:, 1] != 0) < 0.7
+    assert np.abs(v[:, 2]).max() > 0.95
+
+
+def test_command_ranges_are_checked():
+    with pytest.raises(ValueError, match="one per gait"):
+        CommandConfig(vx_max_by_gait=(1.0,) * 3, vy_max_by_gait=(0.0,) * 3)
+    with pytest.raises(ValueError, match="come together"):
+        CommandConfig(vx_max_by_gait=(1.0,) * NUM_GAITS)
+    with pytest.raises(ValueError, match="lateral_share"):
+        CommandConfig(lateral_share=1.5)
