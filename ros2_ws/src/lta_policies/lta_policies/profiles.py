@@ -323,7 +323,9 @@ def _plot_fig3c(rec: Replay, paper: dict, ours_tilt: np.ndarray, paper_tilt: np.
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = [(rec.t, rec.base_height[0], ours_tilt, rec.foot_height[0], "ours (MuJoCo)")]
+    end = rec.fell_at[0]    # after a fall the env has respawned the robot: not part of this run
+    title = "ours (MuJoCo)" + (f", fell at {rec.t[end]:.2f} s" if end < len(rec.t) else "")
+    runs = [(rec.t[:end], rec.base_height[0, :end], ours_tilt[:end], rec.foot_height[0, :end], title)]
     if paper is not None:
         runs.append((paper["time"], paper["base_pos_z"], paper_tilt,
                      np.stack([paper[f"{leg}_foot_pos_z"] for leg in C.LEG_NAMES], axis=1),

@@ -7,7 +7,7 @@ Exports the actor and its observation normaliser (lta_policies/data/<name>.pt, l
 ``load_actor``), evaluates it per gait (``lta_policies.evaluate``) and writes
 lta_policies/data/<name>.json: run, checkpoint, iteration, samples, wall time, seed, commit,
 command and the evaluation figures. A run started with ``train --init-from`` is traced back to
-the run it came from: the JSON lists every stage (run, iterations, command, commit, wall time) and
+the run it came from (or to the shipped weights it started from, and their own stages): the JSON lists every stage (run, iterations, command, commit, wall time) and
 sums samples and wall time over them. ``--fig3a DIR`` also runs the Figure 3a study into DIR and
 records its per-terrain summary.
 """
@@ -25,6 +25,7 @@ from lta_policies import DATA_DIR
 from lta_policies.evaluate import evaluate, format_result
 from lta_policies.ppo_config import export_actor
 from lta_policies.train import checkpoint_iterations, latest_checkpoint
+from lta_policies.warm_start import is_deployment_file
 
 
 
@@ -39,6 +40,19 @@ def run_commit(run_dir: Path) -> str:
     return "unknown"
 
 
+def session_wall_time(session: dict, end_iteration: int, run_dir: Path) -> float:
+    """Wall time a training session spent up to ``end_iteration``; a session killed before it
+    could record its end is timed by its newest checkpoint up to there."""
+    start = session["start_iteration"]
+    if session.get("end_iteration") is None:
+        saved = [i for i in checkpoint_iterations(run_dir) if start <= i <= end_iteration]
+        if not saved or "started_at" not in session:
+            return 0.0
+        return (run_dir / f"model_{saved[-1]}.pt").stat().st_mtime - session["started_at"]
+    share = (end_iteration - start) / max(session["end_iteration"] - start, 1)
+    return session["wall_time_s"] * min(1.0, max(0.0, share))
+
+
 def lineage(run_dir: Path, end_iteration: int, root_command: str | None) -> list[dict]:
     """The training stages that led to ``end_iteration`` of ``run_dir``, oldest first."""
     stages = []
@@ -51,9 +65,7 @@ def lineage(run_dir: Path, end_iteration: int, root_command: str | None) -> list
         saved = [i for i in checkpoint_iterations(run_dir) if i <= end_iteration]
         last = run_dir / f"model_{saved[-1]}.pt" if saved else None
         if sessions:  # a session that ran past the checkpoint counts pro rata
-            wall = sum(x["wall_time_s"] * min(1.0, max(0.0, (end_iteration - x["start_iteration"])
-                                                       / max(x["end_iteration"] - x["start_iteration"], 1)))
-                       for x in sessions)
+            wall = sum(session_wall_time(x, end_iteration, run_dir) for x in sessions)
         else:
             wall = last.stat().st_mtime - (run_dir / "config.json").stat().st_mtime if last else 0.0
         steps = config["env"]["num_envs"] * config["runner"]["num_steps_per_env"]
@@ -63,10 +75,18 @@ def lineage(run_dir: Path, end_iteration: int, root_command: str | None) -> list
             "samples": (end_iteration - start + 1) * steps, "wall_time_s": round(wall, 1),
             "seed": config["env"]["seed"], "commit": run_commit(run_dir),
             "command": first.get("command", root_command or "unknown (the run has no provenance.json)"),
+            "recipe": first.get("recipe", "flat"),
         })
         init_from = first.get("init_from")
         run_dir = Path(init_from).parent if init_from else None
         end_iteration = start
+        if init_from and is_deployment_file(Path(init_from)):
+            # Started from shipped weights: their own record holds the stages before.
+            record = Path(init_from).with_suffix(".json")
+            if not record.is_file():
+                raise FileNotFoundError(f"{init_from} has no provenance record {record}")
+            stages += json.loads(record.read_text())["stages"][::-1]
+            run_dir = None
     return stages[::-1]
 
 

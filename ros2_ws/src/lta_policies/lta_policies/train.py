@@ -150,6 +150,16 @@ def distributed_rank() -> tuple[int, int, int]:
             int(os.environ.get("LOCAL_RANK", "0")))
 
 
+def write_session(path: Path, session: dict, new: bool) -> None:
+    """Append ``session`` to the run's provenance.json (``new``), or replace its last entry."""
+    record = json.loads(path.read_text()) if path.exists() else {"sessions": []}
+    if new:
+        record["sessions"].append(session)
+    else:
+        record["sessions"][-1] = session
+    path.write_text(json.dumps(record, indent=2))
+
+
 def stop_on_sigterm() -> None:
     """SIGTERM (a job scheduler, ``kill``) stops training like Ctrl-C: the run saves and exports."""
     def handler(signum, frame):
@@ -228,6 +238,18 @@ def main(argv: list[str] | None = None) -> int:
               f"a checkpoint every {args.save_interval} (--resume {run_dir} continues from the newest)", flush=True)
     stop_on_sigterm()
     started = time.time()
+    session = {
+        "command": " ".join([Path(sys.executable).name, "-m", "lta_policies.train", *(argv or sys.argv[1:])]),
+        "commit": git_commit(), "seed": args.seed, "start_iteration": start_iteration,
+        "init_from": str(args.init_from) if args.init_from else None, "recipe": args.recipe,
+        "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
+        "learning_rate": args.learning_rate, "precision": args.precision, "started_at": round(started, 1),
+        "end_iteration": None,   # filled in when the session ends; a killed session keeps None
+    }
+    provenance_path = run_dir / "provenance.json"
+    if lead:
+        # Written now, so that a run killed before its end still says where it came from.
+        write_session(provenance_path, session, new=True)
     try:
         if warmup:
             if lead:
@@ -245,20 +267,13 @@ def main(argv: list[str] | None = None) -> int:
     export_actor(runner, run_dir / "actor.pt")
 
     physics_share = env.timing["physics"] / max(sum(env.timing.values()), 1e-9)
-    provenance_path = run_dir / "provenance.json"
-    previous = json.loads(provenance_path.read_text()) if provenance_path.exists() else {"sessions": []}
-    previous["sessions"].append({
-        "command": " ".join([Path(sys.executable).name, "-m", "lta_policies.train", *(argv or sys.argv[1:])]),
-        "commit": git_commit(), "seed": args.seed, "start_iteration": start_iteration,
-        "init_from": str(args.init_from) if args.init_from else None, "recipe": args.recipe,
-        "critic_warmup": warmup,
+    session.update({
         "end_iteration": runner.current_learning_iteration,
         "samples": samples_per_iteration * iterations_done, "wall_time_s": round(wall, 1),
         "samples_per_s": round(samples_per_iteration * iterations_done / max(wall, 1e-9)),
-        "env_physics_share": round(physics_share, 3), "device": device, "threads": args.threads,
-        "world_size": world, "learning_rate": args.learning_rate, "precision": args.precision,
+        "env_physics_share": round(physics_share, 3),
     })
-    provenance_path.write_text(json.dumps(previous, indent=2))
+    write_session(provenance_path, session, new=False)
     print(f"[train] done in {wall / 60:.1f} min; deployment weights: {run_dir / 'actor.pt'}", flush=True)
     return 0
 

@@ -57,6 +57,8 @@ def test_sigterm_saves_the_run_and_resume_continues_from_the_newest_checkpoint(t
             break
         time.sleep(0.2)
     assert run is not None, f"no checkpoint 4 within 120 s: {proc.stderr.read() if proc.poll() is not None else ''}"
+    running = json.loads((run / "provenance.json").read_text())["sessions"][0]
+    assert running["end_iteration"] is None and running["command"].endswith(str(tmp_path))  # written at start
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=60) == 0
     stopped_at = checkpoint_iterations(run)[-1]
@@ -138,5 +140,12 @@ def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, caps
     assert session["recipe"] == "robust" and session["critic_warmup"] == 1 and session["start_iteration"] == 0
     config = json.loads((run / "config.json").read_text())
     assert config["env"]["terrain"] == "curriculum" and config["env"]["commands"]["lateral_share"] > 0
+    # Shipping it traces the stages back through the shipped policy's own record.
+    from lta_policies.ship import lineage
+
+    shipped = json.loads(SHIPPED_LOCOMOTION_POLICY.with_suffix(".json").read_text())["stages"]
+    stages = lineage(run, session["end_iteration"], None)
+    assert [s["run"] for s in stages] == [s["run"] for s in shipped] + [run.name]
+    assert stages[-1]["recipe"] == "robust" and stages[-1]["samples"] == 2 * 64
     with pytest.raises(SystemExit):
         train_main([*SMALL, "--iterations", "2", "--critic-warmup", "2", "--runs-dir", str(tmp_path)])

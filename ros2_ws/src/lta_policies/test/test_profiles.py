@@ -1,0 +1,71 @@
+"""Replayed command profiles: the replay source, the Figure 4 command, stops, Figure 3c's output."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lta_bgs.gaits import RUN, STAND, TROT
+from lta_policies import SHIPPED_LOCOMOTION_POLICY, profiles
+from lta_policies.commands import AUTO, load_script
+from lta_policies.evaluate import main as evaluate_main
+from lta_policies.ppo_config import load_actor
+
+
+def test_replay_holds_each_sample_until_the_next_and_applies_the_rule_or_the_held_gait():
+    times = np.array([0.0, 1.0, 2.0])
+    series = np.array([[[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [2.0, 0.0, 0.3]]] * 2)
+    commands = profiles.ReplayCommands(times, series, np.array([AUTO, TROT]))
+    v, gait = commands.update(np.array([0.99, 0.99]))
+    assert v[:, 0].tolist() == [0.0, 0.0] and gait.tolist() == [STAND, TROT]
+    v, gait = commands.update(np.array([1.0, 1.5]))            # a sample holds from its own time on
+    assert v[:, 0].tolist() == [0.5, 0.5] and gait.tolist() == [TROT, TROT]
+    v, gait = commands.update(np.array([30.0, 2.0]))           # past the end: the last sample
+    assert v[:, 0].tolist() == [2.0, 2.0] and gait.tolist() == [RUN, TROT]
+    with pytest.raises(ValueError, match="robots, samples, 3"):
+        profiles.ReplayCommands(times, series[:1], np.array([AUTO, TROT]))
+
+
+def test_the_shipped_figure_4_command_is_the_authors():
+    script = load_script(profiles.FIG4_COMMAND)
+    vx = np.array([s.vx for s in script])
+    assert len(script) == 2502 and script[-1].t == pytest.approx(25.01)
+    assert vx.max() == pytest.approx(2.5, abs=0.01) and max(abs(s.wz) for s in script) < 1.0
+    authors = profiles.PAPER_DATA / profiles.FIG4_FILES["pi_G, flat"]
+    if authors.is_file():   # the authors' files sit beside the repository, not in it
+        d = profiles.read_columns(authors)
+        np.testing.assert_allclose(vx[1:], d["vel_cmd_x"], atol=1e-6)
+
+
+def test_fig4_replay_figures_and_table(tmp_path):
+    actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
+    result = profiles.fig4(actor, "bio", seed=0, threads=1, terrains=("flat",), paper_data=tmp_path, seconds=2.0)
+    runs = result["ours"]["flat"]
+    assert list(runs)[0] == "froude rule" and len(runs) == 8
+    rule = runs["froude rule"]
+    assert rule["falls"] == 0 and rule["fell_at_s"] is None
+    assert 0 < rule["cot"] < 10 and 0 < rule["torque_saturation"] < 1 and 0 <= rule["contact_error_pct"] <= 100
+    assert 0 < rule["cmd_err"] < 1.0
+    text = profiles.format_fig4(result)
+    assert "| flat: froude rule |" in text and "authors' files" not in text   # none in tmp_path
+
+
+def test_stops_from_speed_end_standing_on_flat_ground():
+    actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
+    result = profiles.stops(actor, "bio", seed=0, threads=1, terrains=("flat",))["flat"]
+    for speed, r in result.items():
+        assert r["falls"] == 0 and r["stood"], (speed, r)
+        assert r["speed_reached"] > 0.8 * float(speed) and r["still_after_s"] < 2.0
+    assert "| flat | 1.5 |" in profiles.format_profiles({}, {"flat": result})
+
+
+def test_fig3c_writes_its_plot_and_figures(tmp_path, capsys):
+    out = tmp_path / "eval"
+    assert evaluate_main(["locomotion", "--policy", str(SHIPPED_LOCOMOTION_POLICY), "--protocol", "fig3c",
+                          "--out", str(out), "--paper-data", str(tmp_path / "none"), "--threads", "1"]) == 0
+    result = json.loads((out / "fig3c_bio.json").read_text())
+    assert (out / "fig3c_bio.png").stat().st_size > 10_000
+    assert result["distance_m"] > 0.3 and 0.2 < result["base_height_mean"] < 0.4 and "authors" not in result
+    assert "fig3c_bio.md" in capsys.readouterr().out
