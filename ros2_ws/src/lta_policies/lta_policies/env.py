@@ -256,7 +256,7 @@ class LocomotionEnv:
         terms = {
             "efficiency": rewards.efficiency(jerk, sensor.tau, self.action, self.last_action, w),
             "velocity": rewards.velocity_tracking(v_planar, self.v_cmd, w.velocity_scale),
-            "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet, feet_ref, w.foot_height_scale),
+            "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet, feet_ref),
             "stability": rewards.stability(
                 truth.foot_velocity, ref.contact_ref, truth.base_angular_velocity[:, :2],
                 stability_error(truth.gravity_body),

@@ -35,11 +35,6 @@ class RewardWeights:
     # without it ending an episode by falling would pay; at 20 the sharper velocity kernel
     # bought speed with falls (Figure 3a flat: 15-29 falls), hence several episodes' return.
     fall_penalty: float = 100.0
-    # Inner scale of r_f's foot-height error (ours; 1 m is the paper's r_f): in metres squared a
-    # swing foot 5 cm below the BGS apex costs 0.0025, next to 1 for one wrong contact, and the
-    # feet of the flat-trained π_L skim the ground at 2-5 cm where the apex is 9 cm. The robust
-    # recipe scales it by 5 cm, so that a missed apex costs as much as a wrong contact.
-    foot_height_scale: float = 1.0
 
 
 def efficiency(jerk: np.ndarray, tau: np.ndarray, action: np.ndarray, last_action: np.ndarray,
@@ -55,14 +50,10 @@ def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray, scale: float = 1.
 
 
 def gait_tracking(contact: np.ndarray, contact_ref: np.ndarray, feet: np.ndarray,
-                  feet_ref: np.ndarray, height_scale: float = 1.0) -> np.ndarray:
-    """r_f = |c_err| + sum_i ||p_i - p_i_ref||^2; feet (N, 4, 3) in the BGS reference frame, the
-    height error divided by ``height_scale`` (ours, see RewardWeights.foot_height_scale)."""
+                  feet_ref: np.ndarray) -> np.ndarray:
+    """r_f = |c_err| + sum_i ||p_i - p_i_ref||^2; feet (N, 4, 3) in the BGS reference frame."""
     mismatched = (contact != contact_ref).sum(-1)
-    error = feet - feet_ref
-    if height_scale != 1.0:
-        error = error / np.array([1.0, 1.0, height_scale])
-    return mismatched + np.square(error).sum((-1, -2))
+    return mismatched + np.square(feet - feet_ref).sum((-1, -2))
 
 
 def stability(stance_foot_velocity: np.ndarray, stance: np.ndarray, omega_xy: np.ndarray,

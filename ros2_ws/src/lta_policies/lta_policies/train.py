@@ -6,8 +6,7 @@
 
 Recipes: "flat" is the paper's: flat ground, Supplementary Table 4's commands (v_x 0-1.5 m/s,
 no v_y). "robust" (ours) adds a terrain curriculum (lta_policies.curriculum) and per-gait command
-ranges up to 2.5 m/s with v_y (commands.WIDE_COMMANDS), and the swing feet's height error of r_f
-scaled by 5 cm (rewards.RewardWeights.foot_height_scale).
+ranges up to 2.5 m/s with v_y (commands.WIDE_COMMANDS).
 
 Runs write to runs/<policy>_<variant>_<date>_<time>/: TensorBoard logs, checkpoints
 (model_<it>.pt, actor, critic, optimiser and observation normalisers) every --save-interval
@@ -45,7 +44,6 @@ from lta_policies.commands import WIDE_COMMANDS, CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
 from lta_policies.ppo_config import export_actor, install_std_floor, ppo_runner_config
-from lta_policies.rewards import RewardWeights
 from lta_policies.warm_start import freeze_actor, is_deployment_file, load_deployed_actor
 
 INIT_STD = 0.5  # ours: q* = 0.8 a + q0, so std 1 would be 0.8 rad of joint noise
@@ -73,9 +71,8 @@ def git_commit() -> str:
 
 
 PRECISIONS = ("fp32", "bf16")
-# Recipe -> (terrain, commands, reward weights) of the training env.
-RECIPES = {"flat": ("flat", CommandConfig(), RewardWeights()),
-           "robust": ("curriculum", WIDE_COMMANDS, RewardWeights(foot_height_scale=0.05))}
+# Recipe -> (terrain, commands) of the training env.
+RECIPES = {"flat": ("flat", CommandConfig()), "robust": ("curriculum", WIDE_COMMANDS)}
 DEFAULT_CRITIC_WARMUP = 50   # iterations; a fresh critic's values are noise before that
 
 
@@ -115,9 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--variant", choices=VARIANTS, default="bio",
                         help="bio: the paper's π_L; no_beta: without β_L in the observation; "
                              "no_se: simulator truth instead of the estimator (default: bio)")
-    parser.add_argument("--recipe", choices=sorted(RECIPES), default="flat",
+    parser.add_argument("--recipe", choices=sorted(RECIPES),
                         help="flat: the paper's (flat ground, Table 4 commands); robust: a terrain curriculum "
-                             "and commands up to 2.5 m/s with v_y (default: flat)")
+                             "and commands up to 2.5 m/s with v_y (default: flat, or the resumed run's)")
     parser.add_argument("--envs", type=int, default=256, help="parallel robots (default: 256)")
     parser.add_argument("--steps", type=int, default=24, help="control steps per env per iteration (default: 24)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
@@ -148,6 +145,16 @@ def distributed_rank() -> tuple[int, int, int]:
     """(world size, global rank, local rank) as torchrun sets them; (1, 0, 0) without it."""
     return (int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("RANK", "0")),
             int(os.environ.get("LOCAL_RANK", "0")))
+
+
+def resumed_recipe(run_dir: Path, asked: str | None, parser: argparse.ArgumentParser) -> str:
+    """The recipe a resumed run continues with: its own; asking for another one is an error."""
+    provenance = run_dir / "provenance.json"
+    sessions = json.loads(provenance.read_text())["sessions"] if provenance.is_file() else []
+    recipe = sessions[-1].get("recipe", "flat") if sessions else (asked or "flat")
+    if asked is not None and asked != recipe:
+        parser.error(f"--resume {run_dir}: that run trains the {recipe!r} recipe, not {asked!r}")
+    return recipe
 
 
 def write_session(path: Path, session: dict, new: bool) -> None:
@@ -199,8 +206,10 @@ def main(argv: list[str] | None = None) -> int:
         if checkpoint is None:
             parser.error(f"no model_<it>.pt checkpoint in {args.resume}")
         run_dir = args.resume
+        args.recipe = resumed_recipe(run_dir, args.recipe, parser)
     else:
         run_dir = args.runs_dir / time.strftime(f"{args.policy}_{args.variant}_%Y%m%d_%H%M%S")
+    args.recipe = args.recipe or "flat"
     lead = rank == 0  # only rank 0 logs, checkpoints and writes the run's files
     if lead:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -208,9 +217,9 @@ def main(argv: list[str] | None = None) -> int:
     seed = args.seed + rank  # each rank its own robots and noise
     torch.manual_seed(seed)
     torch.set_num_threads(args.threads)
-    terrain, commands, weights = RECIPES[args.recipe]
-    env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads, seed=seed,
-                                  device=device, terrain=terrain, commands=commands, weights=weights)
+    terrain, commands = RECIPES[args.recipe]
+    env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
+                                  seed=seed, device=device, terrain=terrain, commands=commands)
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,

@@ -60,17 +60,6 @@ def test_velocity_kernel_scale_pays_the_error_where_it_lies():
     assert ours[1] > 0.9 and ours[3] < 0.3     # scaled: near full at 0.2 m/s, a quarter at 0.4
 
 
-def test_foot_height_scale_weighs_only_the_height_error():
-    contact = np.ones((1, 4), bool)
-    ref = np.zeros((1, 4, 3))
-    feet = ref.copy()
-    feet[0, 0] = [0.1, -0.2, 0.04]          # one foot 10 cm ahead, 20 cm aside, 4 cm high
-    paper = rewards.gait_tracking(contact, contact, feet, ref)
-    scaled = rewards.gait_tracking(contact, contact, feet, ref, height_scale=0.05)
-    assert paper[0] == pytest.approx(0.01 + 0.04 + 0.0016)
-    assert scaled[0] == pytest.approx(0.01 + 0.04 + 0.64)   # (0.04 / 0.05)^2
-
-
 def test_reward_terms_are_zero_or_best_at_perfect_tracking():
     w = rewards.RewardWeights()
     n = 3

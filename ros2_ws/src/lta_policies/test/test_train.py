@@ -66,8 +66,11 @@ def test_sigterm_saves_the_run_and_resume_continues_from_the_newest_checkpoint(t
     first = json.loads((run / "provenance.json").read_text())["sessions"][0]
     assert first["end_iteration"] == stopped_at
 
+    with pytest.raises(SystemExit):   # a run goes on with its own recipe
+        train_main([*SMALL, "--iterations", "2", "--resume", str(run), "--recipe", "robust"])
     assert train_main([*SMALL, "--iterations", "2", "--resume", str(run)]) == 0
     sessions = json.loads((run / "provenance.json").read_text())["sessions"]
+    assert sessions[1]["recipe"] == "flat"
     assert sessions[1]["start_iteration"] == stopped_at
     assert sessions[1]["end_iteration"] == stopped_at + 1
     assert checkpoint_iterations(run)[-1] == stopped_at + 1
