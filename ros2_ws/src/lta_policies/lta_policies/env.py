@@ -27,7 +27,7 @@ from lta_policies import rewards
 from lta_policies.commands import CommandConfig, RandomCommands, ScriptedCommands, Step
 from lta_policies.curriculum import TerrainCurriculum
 from lta_policies.metrics import contact_error, stability_error, velocity_error
-from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation
+from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation, non_finite_terms
 from lta_sim import constants as C
 from lta_sim.backend import MujocoBackend
 from lta_sim.state import GroundTruth, SensorData, merge_rows
@@ -169,6 +169,9 @@ class LocomotionEnv:
         self.reference = self._schedule()
         t4 = time.perf_counter()
         reward, terms = self._reward()
+        bad_terms = [name for name, value in terms.items() if not np.isfinite(value).all()]
+        if bad_terms:
+            raise FloatingPointError(f"non-finite reward term(s): {', '.join(bad_terms)}")
         for name, value in terms.items():
             self.episode_sums[name] += value
         timeouts = self.episode_length_buf.numpy() >= self.max_episode_length
@@ -233,6 +236,9 @@ class LocomotionEnv:
 
     def _observe(self) -> TensorDict:
         policy_obs = locomotion_observation(self.reference.beta_L, self.state.vector(), self.v_cmd, self.cfg.variant)
+        bad_terms = non_finite_terms(policy_obs, self.cfg.variant)
+        if bad_terms:
+            raise FloatingPointError(f"non-finite observation term(s): {'; '.join(bad_terms)}")
         truth = self.truth
         privileged = np.concatenate([
             truth.base_linear_velocity_body, truth.base_angular_velocity, truth.gravity_body,

@@ -8,9 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from lta_estimator.estimator import STATE_DIM, STATE_LAYOUT
 from lta_sim import constants as C
 
-BETA_L_DIM, STATE_DIM, COMMAND_DIM = 16, 50, 3
+BETA_L_LAYOUT = (("c_ref", 4), ("p_x", 4), ("p_y", 4), ("p_z", 4))   # lta_bgs.scheduler.beta_l
+COMMAND_LAYOUT = (("v_cmd", 3),)
+BETA_L_DIM = sum(size for _, size in BETA_L_LAYOUT)
+COMMAND_DIM = sum(size for _, size in COMMAND_LAYOUT)
 # The paper's π_L and its two ablations: without β_L, and with simulator truth for s.
 VARIANTS = ("bio", "no_beta", "no_se")
 
@@ -23,6 +27,32 @@ def locomotion_observation(beta_l: np.ndarray, state: np.ndarray, v_cmd: np.ndar
     """(N, 16), (N, 50), (N, 3) -> (N, 69) (or (N, 53) for ``no_beta``)."""
     parts = [state, v_cmd] if variant == "no_beta" else [beta_l, state, v_cmd]
     return np.concatenate(parts, axis=1)
+
+
+def observation_terms(variant: str) -> list[tuple[str, slice]]:
+    """(name, columns) of each term of o_L, in order: "beta_L.p_z", "s.v_body", "v_cmd", ..."""
+    groups = [("s", STATE_LAYOUT), ("", COMMAND_LAYOUT)]
+    if variant != "no_beta":
+        groups.insert(0, ("beta_L", BETA_L_LAYOUT))
+    terms, start = [], 0
+    for prefix, layout in groups:
+        for name, size in layout:
+            terms.append((f"{prefix}.{name}" if prefix else name, slice(start, start + size)))
+            start += size
+    return terms
+
+
+def non_finite_terms(observation: np.ndarray, variant: str) -> list[str]:
+    """The terms of o_L (N, dim) holding NaN or inf, each with the first robots it is in."""
+    bad = ~np.isfinite(observation)
+    if not bad.any():
+        return []
+    found = []
+    for name, columns in observation_terms(variant):
+        robots = np.flatnonzero(bad[:, columns].any(axis=1))
+        if len(robots):
+            found.append(f"{name} (robots {', '.join(map(str, robots[:5]))}{', ...' if len(robots) > 5 else ''})")
+    return found
 
 
 def joint_targets(action: np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import signal
@@ -95,7 +96,19 @@ def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_inter
     install_std_floor(runner)
     for group in runner.alg.optimizer.param_groups:
         group["foreach"] = True
+    runner.alg.update = stop_on_non_finite_loss(runner.alg.update)
     return runner
+
+
+def stop_on_non_finite_loss(update):
+    """Wrap PPO's update so that a NaN or inf loss stops training, naming the loss."""
+    def checked_update(*args, **kwargs):
+        losses = update(*args, **kwargs)
+        bad = [name for name, value in losses.items() if not math.isfinite(float(value))]
+        if bad:
+            raise FloatingPointError(f"non-finite PPO loss(es): {', '.join(bad)}")
+        return losses
+    return checked_update
 
 
 def bf16_is_fast(device: str) -> bool:
@@ -267,6 +280,12 @@ def main(argv: list[str] | None = None) -> int:
         runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=not args.resume)
     except KeyboardInterrupt:
         print(f"[train] interrupted at iteration {runner.current_learning_iteration}; saving", flush=True)
+    except FloatingPointError as error:
+        # Nothing is saved: the newest checkpoint is the last one made from finite numbers.
+        newest = latest_checkpoint(run_dir)
+        print(f"[train] error: {error} at iteration {runner.current_learning_iteration}; stopped without "
+              f"saving. Newest checkpoint: {newest or 'none'}", file=sys.stderr, flush=True)
+        return 1
     wall = time.time() - started
     if not lead:
         return 0

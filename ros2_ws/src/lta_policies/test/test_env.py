@@ -128,3 +128,29 @@ def test_random_commands_ask_for_standing_still_and_switch_gaits_within_the_peri
     assert abs(share - cfg.zero_speed_share) < 0.03
     gaps = commands.next_gait_time
     assert gaps.min() >= cfg.gait_period_range[0] and gaps.max() <= cfg.gait_period_range[1]
+
+
+def test_a_non_finite_observation_names_its_term_and_robots():
+    import math
+
+    from lta_policies.observation import non_finite_terms, observation_dim, observation_terms
+
+    for variant in ("bio", "no_beta"):
+        terms = observation_terms(variant)
+        assert terms[-1][1].stop == observation_dim(variant)   # the layouts cover o_L exactly
+    obs = np.zeros((3, observation_dim("bio")))
+    v_body = dict(observation_terms("bio"))["s.v_body"]
+    obs[1, v_body.start] = math.inf
+    obs[2, -1] = math.nan
+    assert non_finite_terms(obs, "bio") == ["s.v_body (robots 1)", "v_cmd (robots 2)"]
+    assert non_finite_terms(np.zeros((2, 69)), "bio") == []
+
+    class NaNCommands:
+        def reset(self, ids):
+            pass
+
+        def update(self, t):
+            return np.full((len(t), 3), np.nan), np.ones(len(t), dtype=int)
+
+    with pytest.raises(FloatingPointError, match="non-finite observation term.*v_cmd"):
+        LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1), commands=NaNCommands())

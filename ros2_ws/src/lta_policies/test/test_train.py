@@ -152,3 +152,23 @@ def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, caps
     assert stages[-1]["recipe"] == "robust" and stages[-1]["samples"] == 2 * 64
     with pytest.raises(SystemExit):
         train_main([*SMALL, "--iterations", "2", "--critic-warmup", "2", "--runs-dir", str(tmp_path)])
+
+
+def test_a_nan_reward_term_stops_training_naming_it(tmp_path, monkeypatch, capsys):
+    import numpy as np
+
+    from lta_policies import rewards
+
+    monkeypatch.setattr(rewards, "velocity_tracking", lambda v, cmd, scale=1.0: np.full(len(v), np.nan))
+    assert train_main([*SMALL, "--iterations", "2", "--runs-dir", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "non-finite reward term(s): velocity" in err and "stopped without saving" in err
+
+
+def test_a_nan_loss_stops_training_naming_it():
+    from lta_policies.train import stop_on_non_finite_loss
+
+    checked = stop_on_non_finite_loss(lambda: {"surrogate": 0.1, "value": float("nan")})
+    with pytest.raises(FloatingPointError, match="non-finite PPO loss.*value"):
+        checked()
+    assert stop_on_non_finite_loss(lambda: {"surrogate": 0.1})() == {"surrogate": 0.1}
