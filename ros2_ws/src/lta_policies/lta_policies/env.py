@@ -33,6 +33,10 @@ from lta_sim.backend import MujocoBackend
 from lta_sim.state import GroundTruth, SensorData, merge_rows
 
 HIP_JOINTS = np.arange(0, C.NUM_JOINTS, 3)
+# The critic's privileged observation, in order (name, size); lta_policies.symmetry mirrors it.
+PRIVILEGED_LAYOUT = (("base_linear_velocity_body", 3), ("base_angular_velocity", 3), ("gravity_body", 3),
+                     ("base_height", 1), ("foot_contact", 4), ("foot_clearance", 4), ("phase", 4),
+                     ("kp_scale", 1))
 
 
 @dataclass(frozen=True)
@@ -240,12 +244,12 @@ class LocomotionEnv:
         if bad_terms:
             raise FloatingPointError(f"non-finite observation term(s): {'; '.join(bad_terms)}")
         truth = self.truth
-        privileged = np.concatenate([
-            truth.base_linear_velocity_body, truth.base_angular_velocity, truth.gravity_body,
-            truth.base_height[:, None], truth.foot_contact.astype(float),
-            foot_clearance(truth),
-            self.reference.phase, (self.kp / C.KP)[:, None],
-        ], axis=1)
+        terms = {"base_linear_velocity_body": truth.base_linear_velocity_body,
+                 "base_angular_velocity": truth.base_angular_velocity, "gravity_body": truth.gravity_body,
+                 "base_height": truth.base_height[:, None], "foot_contact": truth.foot_contact.astype(float),
+                 "foot_clearance": foot_clearance(truth), "phase": self.reference.phase,
+                 "kp_scale": (self.kp / C.KP)[:, None]}
+        privileged = np.concatenate([terms[name] for name, _ in PRIVILEGED_LAYOUT], axis=1)
         as_tensor = lambda a: torch.as_tensor(a, dtype=torch.float32, device=self.device)  # noqa: E731
         return TensorDict({"policy": as_tensor(policy_obs),
                            "privileged": as_tensor(privileged)}, batch_size=[self.num_envs])

@@ -78,13 +78,17 @@ DEFAULT_CRITIC_WARMUP = 50   # iterations; a fresh critic's values are noise bef
 
 
 def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_interval: int = 50,
-                learning_rate: float = 5e-4, experiment_name: str = "lta_locomotion_bio", precision: str = "fp32"):
+                learning_rate: float = 5e-4, experiment_name: str = "lta_locomotion_bio", precision: str = "fp32",
+                symmetry: bool = False):
     """rsl_rl's OnPolicyRunner for ``env`` with LTA's PPO settings (ppo_config), its std floor, and
     Adam's foreach implementation (the same arithmetic, bit for bit, in fewer kernel calls).
 
     precision "bf16": rsl_rl's mixed precision for the PPO update (its forward passes and losses
     under bfloat16 autocast; weights, optimiser and the rollout stay float32). On a CPU with AMX
-    (Intel Sapphire Rapids and later) the update's matrix products run several times faster."""
+    (Intel Sapphire Rapids and later) the update's matrix products run several times faster.
+
+    symmetry: every mini-batch is followed by its left-right mirror image (lta_policies.symmetry,
+    rsl_rl's data augmentation), so the policy learns both sides from each side's samples."""
     from rsl_rl.runners import OnPolicyRunner
 
     if precision not in PRECISIONS:
@@ -92,6 +96,11 @@ def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_inter
     cfg = ppo_runner_config(num_steps_per_env=steps, save_interval=save_interval, experiment_name=experiment_name,
                             init_std=INIT_STD, learning_rate=learning_rate)
     cfg["algorithm"]["use_mixed_precision"] = precision == "bf16"
+    if symmetry:
+        from lta_policies.symmetry import augment_with_mirror
+
+        cfg["algorithm"]["symmetry_cfg"] = {"use_data_augmentation": True, "use_mirror_loss": False,
+                                            "mirror_loss_coeff": 0.0, "data_augmentation_func": augment_with_mirror}
     runner = OnPolicyRunner(env, cfg, log_dir=log_dir, device=device)
     install_std_floor(runner)
     for group in runner.alg.optimizer.param_groups:
@@ -150,6 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="fp32: the PPO update in float32; bf16: under bfloat16 autocast (rsl_rl's mixed "
                              "precision), faster on CPUs with AMX; see docs/design.md, 'Training throughput' "
                              "(default: fp32)")
+    parser.add_argument("--symmetry", action="store_true",
+                        help="train on each mini-batch and its left-right mirror image (rsl_rl's symmetry "
+                             "augmentation; the update takes about twice as long)")
     parser.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where new runs go (default: runs/)")
     return parser
 
@@ -236,7 +248,8 @@ def main(argv: list[str] | None = None) -> int:
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
-                         experiment_name=f"lta_{args.policy}_{args.variant}", precision=args.precision)
+                         experiment_name=f"lta_{args.policy}_{args.variant}", precision=args.precision,
+                         symmetry=args.symmetry)
     start_iteration = 0
     if checkpoint is not None:
         if lead:
@@ -265,7 +278,8 @@ def main(argv: list[str] | None = None) -> int:
         "commit": git_commit(), "seed": args.seed, "start_iteration": start_iteration,
         "init_from": str(args.init_from) if args.init_from else None, "recipe": args.recipe,
         "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
-        "learning_rate": args.learning_rate, "precision": args.precision, "started_at": round(started, 1),
+        "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
+        "started_at": round(started, 1),
         "end_iteration": None,   # filled in when the session ends; a killed session keeps None
     }
     provenance_path = run_dir / "provenance.json"
