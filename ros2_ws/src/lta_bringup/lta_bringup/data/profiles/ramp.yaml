@@ -1,0 +1,47 @@
+# A command profile for checking π_L through the ROS stack (issue 12): a ramp to 2.5 m/s over 10 s, froude rule, held, then a step to zero.
+# python -m lta_bringup.run sim --terrain h2 --script <this file> --speed 0; then judge falls from
+# the recording (python -m lta_bringup.analyze). Each entry holds from t [s] on.
+- {t: 0.0, vx: 0.0, vy: 0.0, wz: 0.0, gait: auto}
+- {t: 2.00, vx: 0.0000}
+- {t: 2.25, vx: 0.0625}
+- {t: 2.50, vx: 0.1250}
+- {t: 2.75, vx: 0.1875}
+- {t: 3.00, vx: 0.2500}
+- {t: 3.25, vx: 0.3125}
+- {t: 3.50, vx: 0.3750}
+- {t: 3.75, vx: 0.4375}
+- {t: 4.00, vx: 0.5000}
+- {t: 4.25, vx: 0.5625}
+- {t: 4.50, vx: 0.6250}
+- {t: 4.75, vx: 0.6875}
+- {t: 5.00, vx: 0.7500}
+- {t: 5.25, vx: 0.8125}
+- {t: 5.50, vx: 0.8750}
+- {t: 5.75, vx: 0.9375}
+- {t: 6.00, vx: 1.0000}
+- {t: 6.25, vx: 1.0625}
+- {t: 6.50, vx: 1.1250}
+- {t: 6.75, vx: 1.1875}
+- {t: 7.00, vx: 1.2500}
+- {t: 7.25, vx: 1.3125}
+- {t: 7.50, vx: 1.3750}
+- {t: 7.75, vx: 1.4375}
+- {t: 8.00, vx: 1.5000}
+- {t: 8.25, vx: 1.5625}
+- {t: 8.50, vx: 1.6250}
+- {t: 8.75, vx: 1.6875}
+- {t: 9.00, vx: 1.7500}
+- {t: 9.25, vx: 1.8125}
+- {t: 9.50, vx: 1.8750}
+- {t: 9.75, vx: 1.9375}
+- {t: 10.00, vx: 2.0000}
+- {t: 10.25, vx: 2.0625}
+- {t: 10.50, vx: 2.1250}
+- {t: 10.75, vx: 2.1875}
+- {t: 11.00, vx: 2.2500}
+- {t: 11.25, vx: 2.3125}
+- {t: 11.50, vx: 2.3750}
+- {t: 11.75, vx: 2.4375}
+- {t: 12.00, vx: 2.5000}
+- {t: 17.0, vx: 0.0}
+- {t: 21.0}
