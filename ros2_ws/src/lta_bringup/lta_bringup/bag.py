@@ -2,9 +2,11 @@
 
     python -m lta_bringup.bag info FILE
     python -m lta_bringup.bag echo FILE --topic T [--limit N]
+    python -m lta_bringup.bag viz FILE -o OUT [--robot-description primitives|package]
 
-Both read files that a crash left without a summary: the complete chunks are streamed and the
-truncated tail is reported, not fatal.
+All read files that a crash left without a summary: the complete chunks are streamed and the
+truncated tail is reported, not fatal. ``viz`` writes a copy for Foxglove: the robot model,
+/tf, /tf_static and markers added, played in simulated time (docs/foxglove/README.md).
 """
 
 from __future__ import annotations
@@ -144,12 +146,36 @@ def main(argv: list[str] | None = None) -> int:
     echo_p.add_argument("file", type=Path)
     echo_p.add_argument("--topic", required=True, help="topic to print, e.g. /lta/sensor_state")
     echo_p.add_argument("--limit", type=int, default=None, help="stop after N messages")
+    viz_p = sub.add_parser(
+        "viz", help="copy for Foxglove: add /robot_description, /tf, /tf_static and /lta/viz/markers, "
+        "log times in simulated time",
+        description="Copy a recording for Foxglove's 3D panel: the A1's URDF on /robot_description, its "
+        "TF tree on /tf and /tf_static, and markers on /lta/viz/markers (feet by contact, the BGS's "
+        "reference feet and swing apex, commanded and actual velocity). The copy plays in simulated "
+        "time. Open it with the layout docs/foxglove/lta_layout.json (see docs/foxglove/README.md).")
+    viz_p.add_argument("file", type=Path, help="a recording of `run sim` (needs /lta/sim/ground_truth)")
+    viz_p.add_argument("-o", "--output", type=Path, required=True, help="MCAP file to write")
+    viz_p.add_argument("--robot-description", choices=("primitives", "package"), default="primitives",
+                       help="primitives: the URDF's boxes, cylinders and spheres, loads anywhere "
+                       "(default); package: the meshes as package://a1/... (Foxglove desktop with "
+                       "the pybullet_data folder on its ROS package path)")
     args = parser.parse_args(argv)
 
     if not args.file.is_file():
         parser.error(f"no such file: {args.file}")
     if args.command == "info":
         print(format_info(args.file, read_contents(args.file)))
+        return 0
+    if args.command == "viz":
+        from lta_bringup.viz import write_viz
+
+        try:
+            counts = write_viz(args.file, args.output, args.robot_description)
+        except ValueError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 1
+        added = ", ".join(f"{topic} {count}" for topic, count in counts.items())
+        print(f"wrote {args.output}: the recording in simulated time, plus {added} messages")
         return 0
     contents = read_contents(args.file)
     if args.topic not in contents.topics:

@@ -19,6 +19,9 @@ PRIMITIVES = {
     "int32", "uint32", "int64", "uint64", "string", "wstring",
 }
 _FIELD = re.compile(r"^\s*([A-Za-z0-9_/]+)")
+# Types the pip wheels do not install whose definition is known, e.g. TF for Foxglove (its
+# dependencies, geometry_msgs and std_msgs, are installed). Text as in ros2/geometry2 (Jazzy).
+NOT_INSTALLED = {("tf2_msgs", "TFMessage"): "geometry_msgs/TransformStamped[] transforms\n"}
 
 
 class DefinitionNotFound(LookupError):
@@ -47,6 +50,8 @@ def msg_text(package: str, name: str) -> str:
         path = prefix / "share" / package / "msg" / f"{name}.msg"
         if path.is_file():
             return path.read_text()
+    if (package, name) in NOT_INSTALLED:
+        return NOT_INSTALLED[package, name]
     raise DefinitionNotFound(f"{package}/msg/{name}.msg not found under {', '.join(map(str, _prefixes()))}")
 
 

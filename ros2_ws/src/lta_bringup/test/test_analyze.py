@@ -88,3 +88,8 @@ def test_video_renders_headless(tmp_path):
     frames = [frame for frame in imageio.get_reader(str(tmp_path / "out" / "run.mp4"), format="ffmpeg")]
     assert len(frames) == int(TICKS * DT * 30) and frames[0].shape == (360, 480, 3)
     assert frames[0].std() > 5  # a picture, not a blank frame
+    # The camera follows the robot, so its speed shows only as the checkered ground passing by:
+    # a corner of ground, away from the robot, changes over half a second (0.25 m walked). On an
+    # untextured floor it does not change at all.
+    corner = np.array([frame[-60:, :100] for frame in frames], dtype=float)
+    assert np.abs(corner[15:] - corner[:-15]).mean() > 5
