@@ -13,9 +13,11 @@ from geometry_msgs.msg import Twist
 from lta_msgs.msg import GaitCommand, GaitReference, RobotState
 from rclpy.node import Node
 
-from lta_bgs.gaits import NAMES, NUM_GAITS, STAND
+from lta_bgs.gaits import NAMES, STAND
 from lta_bgs.scheduler import BGSParams, GaitScheduler
+from lta_bgs.validation import gait_id_problem
 from lta_sim import constants, conversions
+from lta_sim.inputs import RejectLog, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
@@ -60,6 +62,7 @@ class GaitSchedulerNode(Node):
         self.gait_request = STAND
         self.gate = conversions.StampGate()
         self.reported: set[str] = set()  # problems already logged, so each is logged once per onset
+        self.reject = RejectLog(self.get_logger().warning)
 
         self.pub = self.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
@@ -67,18 +70,19 @@ class GaitSchedulerNode(Node):
         self.create_subscription(GaitCommand, "/lta/gait_command", self.on_gait, RELIABLE)
 
     def on_cmd_vel(self, msg: Twist) -> None:
-        if not self.command.on_twist(msg):
-            self.get_logger().warning("rejected a /cmd_vel with NaN/inf; keeping the last command",
-                                      throttle_duration_sec=1.0)
+        if problem := self.command.on_twist(msg):
+            self.reject("/cmd_vel", problem, "keeping the last command")
 
     def on_gait(self, msg: GaitCommand) -> None:
+        # A non-finite velocity command passes on: the core keeps the previous one and says so.
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject("/lta/gait_command", problem, "dropped")
+            return
         gait = int(msg.gait)
         if gait == GaitCommand.AUTO:
             gait = self.gait_request  # AUTO releases an override at the selector: keep the gait
-        elif gait >= NUM_GAITS:
-            self.get_logger().warning(
-                f"rejected unknown gait id {gait} (valid 0..{NUM_GAITS - 1} or AUTO); "
-                f"keeping {NAMES[self.gait_request]}")
+        elif problem := gait_id_problem(gait):
+            self.reject("/lta/gait_command", problem, f"keeping {NAMES[self.gait_request]}")
             gait = self.gait_request
         if self.wait_for_gait:  # the tick still completes, with the gait kept
             self.join(msg.header.stamp, "gait", (gait, np.asarray(msg.velocity_command, dtype=float)))
@@ -86,6 +90,10 @@ class GaitSchedulerNode(Node):
             self.gait_request = gait
 
     def on_state(self, msg: RobotState) -> None:
+        # Bad numbers pass on: the core replaces them (``validation.check_state``) and says so.
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject("/lta/robot_state", problem, "dropped")
+            return
         if self.wait_for_gait:
             self.join(msg.header.stamp, "state", msg)
         else:

@@ -2,6 +2,8 @@
 
 Nothing here logs. The scheduler gathers the masks in an ``InputDiagnostics`` record that a node
 turns into log lines (DESIGN section 6: every node validates what it receives and says so).
+The checks of the gait-carrying messages (``*_problem``, in the style of ``lta_sim.inputs``) are
+here too, beside the gait table they check against.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from lta_sim import constants
+from lta_sim.inputs import Problem, non_finite_problem, stamp_problem
 
 from lta_bgs.gaits import NAMES, NUM_GAITS
 
@@ -76,3 +79,20 @@ def check_state(v_body: np.ndarray, omega_body: np.ndarray, base_height: np.ndar
         omega_body = np.where(rejected[:, None], 0.0, omega_body)
         base_height = np.where(rejected, constants.NOMINAL_BASE_HEIGHT, base_height)
     return v_body, omega_body, base_height, rejected
+
+
+def gait_id_problem(gait: int, also_valid: tuple[int, ...] = ()) -> Problem | None:
+    """A gait id of the table, or one of ``also_valid`` (GaitCommand.AUTO where it means "release")."""
+    if 0 <= gait < NUM_GAITS or gait in also_valid:
+        return None
+    return Problem("unknown gait id", f"{gait}; valid 0..{NUM_GAITS - 1} ({', '.join(NAMES)})"
+                   + "".join(f" or {v}" for v in also_valid))
+
+
+def gait_reference_problem(msg) -> Problem | None:
+    """GaitReference: a stamp, finite numbers, known gait ids."""
+    return (stamp_problem(msg.header.stamp)
+            or non_finite_problem(foot_x_ref=msg.foot_x_ref, foot_y_ref=msg.foot_y_ref, foot_z_ref=msg.foot_z_ref,
+                                  phase=msg.phase, transition_progress=msg.transition_progress,
+                                  omega_stab=msg.omega_stab, velocity_command=msg.velocity_command)
+            or gait_id_problem(msg.gait) or gait_id_problem(msg.target_gait))

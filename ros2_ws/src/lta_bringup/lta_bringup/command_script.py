@@ -20,6 +20,7 @@ from rosgraph_msgs.msg import Clock
 from lta_bgs.gaits import NAMES
 from lta_policies.commands import load_script, step_at
 from lta_sim import constants, conversions
+from lta_sim.inputs import RejectLog, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
 
 DEMO = Path(__file__).parent / "data" / "demo.yaml"
@@ -41,6 +42,7 @@ class CommandScriptNode(Node):
             raise NodeConfigError(str(error)) from error
         self.gait: int | None = None
         self.yielded = False
+        self.reject = RejectLog(self.get_logger().warning)
         self.pub_cmd = self.create_publisher(Twist, "/cmd_vel", RELIABLE)
         self.pub_script = self.create_publisher(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT,
                                                 latched_qos(conversions.VelocityCommand.QOS_DEPTH))
@@ -49,6 +51,9 @@ class CommandScriptNode(Node):
         self.get_logger().info(f"playing {path} ({self.steps[-1].t:g} s)")
 
     def on_clock(self, msg: Clock) -> None:
+        if problem := stamp_problem(msg.clock):
+            self.reject("/clock", problem, "dropped")
+            return
         others = self.count_publishers("/cmd_vel") > 1
         if others != self.yielded:
             self.yielded = others

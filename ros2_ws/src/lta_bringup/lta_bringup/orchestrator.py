@@ -1,8 +1,14 @@
 """Starts node processes, waits until each is ready, relays their logs, stops them together.
 
 ROS-free process supervision used by ``lta_bringup.run``: each node is its own process; its
-output lines are prefixed with its name; the run ends on Ctrl-C, at the deadline, or as soon
-as any node exits, and then every process is stopped (SIGINT, then SIGTERM, then SIGKILL).
+output lines are prefixed with its name; the run ends on Ctrl-C (or SIGTERM), at the deadline,
+or as soon as any node exits, and then every process is stopped (SIGINT, then SIGTERM, then
+SIGKILL). However often Ctrl-C comes, the stop runs once, to its end.
+
+The contract with a node process (``lta_sim.node_runtime.run_nodes`` keeps it): it starts with
+SIGINT blocked and unblocks it once its handler is in place, so a Ctrl-C during its imports is a
+clean stop, not a KeyboardInterrupt traceback; and it dies with the orchestrator, however the
+orchestrator dies (``PARENT_PID_ENV``).
 """
 
 from __future__ import annotations
@@ -15,9 +21,10 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from lta_sim.node_runtime import DISCOVERY_ENV, READY_LINE
+from lta_sim.node_runtime import DISCOVERY_ENV, PARENT_PID_ENV, READY_LINE
 
 STOP_GRACE_S = 10.0
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # Ctrl-C; `kill` and CI time-outs
 
 
 @dataclass
@@ -49,6 +56,11 @@ class NodeDied(RuntimeError):
         self.name, self.code = node.name, code
 
 
+class Interrupted(Exception):
+    """A stop signal came: raised by the orchestrator's own loops, never inside the handler, so
+    no half-done Popen or stop is ever cut short."""
+
+
 class Orchestrator:
     def __init__(self, nodes: list[NodeProcess], out=None, ready_timeout_s: float = 60.0) -> None:
         self.nodes = nodes
@@ -56,6 +68,15 @@ class Orchestrator:
         self.ready_timeout_s = ready_timeout_s
         self.print_lock = threading.Lock()
         self.width = max(len(n.name) for n in nodes)
+        self.stop_requests = 0  # stop signals received (the handler only counts)
+        self.stop_requests_answered = 0  # those the log has acknowledged during the stop
+
+    def _on_stop_signal(self, signum, frame) -> None:
+        self.stop_requests += 1  # no printing here: the signal may land while print_lock is held
+
+    def check_interrupted(self) -> None:
+        if self.stop_requests:
+            raise Interrupted
 
     def log(self, name: str, line: str) -> None:
         with self.print_lock:
@@ -75,16 +96,23 @@ class Orchestrator:
         env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] {message}")
         for key, value in DISCOVERY_ENV.items():
             env.setdefault(key, value)
+        env[PARENT_PID_ENV] = str(os.getpid())
         for node in self.nodes:
-            # A session of its own: a terminal's Ctrl-C reaches only us, and we stop the
-            # nodes in order.
+            self.check_interrupted()
             own_env = dict(env)
             if node.shared:
                 own_env["RCUTILS_CONSOLE_OUTPUT_FORMAT"] = "[{severity}] [{name}] {message}"
-            node.process = subprocess.Popen(
-                node.command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                env=own_env, start_new_session=True, bufsize=1,
-            )
+            # A session of its own: a terminal's Ctrl-C reaches only us, and we stop the nodes in
+            # order. SIGINT blocked across the fork stays blocked in the child until it can
+            # handle it (the module contract above).
+            blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+            try:
+                node.process = subprocess.Popen(
+                    node.command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                    env=own_env, start_new_session=True, bufsize=1,
+                )
+            finally:
+                signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
             threading.Thread(target=self._relay, args=(node,), daemon=True).start()
 
     def check_alive(self) -> None:
@@ -96,6 +124,7 @@ class Orchestrator:
     def wait_ready(self) -> None:
         deadline = time.monotonic() + self.ready_timeout_s
         while not all(n.ready.is_set() for n in self.nodes):
+            self.check_interrupted()
             self.check_alive()
             if time.monotonic() > deadline:
                 late = ", ".join(n.name for n in self.nodes if not n.ready.is_set())
@@ -106,6 +135,7 @@ class Orchestrator:
         """Return at the deadline (None: run until Ctrl-C); raise NodeDied if a node exits."""
         deadline = None if duration_s is None else time.monotonic() + duration_s
         while deadline is None or time.monotonic() < deadline:
+            self.check_interrupted()
             self.check_alive()
             time.sleep(0.05)
 
@@ -123,6 +153,7 @@ class Orchestrator:
         return "cpu (share of one core): " + ", ".join(shares)
 
     def stop(self) -> None:
+        self.stop_requests_answered = self.stop_requests
         first = [n for n in self.nodes if not n.stop_last]
         last = [n for n in self.nodes if n.stop_last]
         for group in (first, last):
@@ -139,6 +170,9 @@ class Orchestrator:
             deadline = time.monotonic() + grace
             while running and time.monotonic() < deadline:
                 running = [n for n in running if n.process.poll() is None]
+                if self.stop_requests > self.stop_requests_answered:
+                    self.stop_requests_answered = self.stop_requests
+                    self.log("run", "already stopping; waiting for the nodes to finish")
                 time.sleep(0.02)
             if not running:
                 return
@@ -146,7 +180,18 @@ class Orchestrator:
             self.log("run", f"{names} still running after {sig.name}; escalating")
 
     def run(self, duration_s: float | None) -> int:
-        """Start, wait for readiness, supervise, stop. Returns the process exit code."""
+        """Start, wait for readiness, supervise, stop. Returns the process exit code.
+
+        Must run in the main thread: it handles SIGINT and SIGTERM itself until it returns.
+        """
+        previous = {sig: signal.signal(sig, self._on_stop_signal) for sig in STOP_SIGNALS}
+        try:
+            return self._run(duration_s)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+    def _run(self, duration_s: float | None) -> int:
         try:
             self.start()
             self.wait_ready()
@@ -158,7 +203,7 @@ class Orchestrator:
                 self.log("run", self.cpu_report(time.monotonic() - started))
             self.log("run", f"duration of {duration_s:g} s reached; stopping")
             return 0
-        except KeyboardInterrupt:
+        except Interrupted:
             self.log("run", "interrupted; stopping")
             return 0
         except NodeDied as died:

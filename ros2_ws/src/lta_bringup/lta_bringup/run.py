@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from lta_bringup.orchestrator import NodeProcess, Orchestrator
+from lta_bringup.orchestrator import STOP_SIGNALS, NodeProcess, Orchestrator
 from lta_sim import constants
 from lta_sim.node_runtime import display_problem
 from lta_sim.terrain import TERRAINS
@@ -74,10 +75,31 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def positive_float(text: str) -> float:
+def finite_float(text: str) -> float:
     value = float(text)
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    value = finite_float(text)
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    value = finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def seed(text: str) -> int:
+    value = int(text)
+    if not 0 <= value < 2**63:  # numpy's generators take no negative seed; ROS integers are int64
+        raise argparse.ArgumentTypeError(f"must be an integer in 0 .. 2^63 - 1, got {text}")
     return value
 
 
@@ -114,11 +136,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="π_L deployment weights (default: the shipped lta_policies/data/pi_L_bio.pt)")
     sim = parser.add_argument_group("simulation")
     sim.add_argument("--terrain", choices=TERRAINS, default="flat", help="terrain to spawn on (default: flat)")
-    sim.add_argument("--seed", type=int, default=0, help="seed of terrain and initial state (default: 0)")
+    sim.add_argument("--seed", type=seed, default=0, help="seed of terrain and initial state (default: 0)")
     sim.add_argument("--mode", choices=MODES, default="lockstep",
                      help="lockstep: advance one control period per received command (reproducible); "
                           "realtime: wall clock, latest command, like hardware (default: lockstep)")
-    sim.add_argument("--speed", type=float, default=1.0, metavar="X",
+    sim.add_argument("--speed", type=non_negative_float, default=1.0, metavar="X",
                      help="lockstep: at most X times real time; 0 = as fast as the nodes answer (default: 1)")
     sim.add_argument("--viewer", action="store_true",
                      help="show the robot in MuJoCo's interactive viewer (needs a display)")
@@ -210,9 +232,20 @@ def process_command(group: list[str], args: argparse.Namespace, record: Path | N
     return [sys.executable, "-m", "lta_bringup.node_group", json.dumps(specs), *log]
 
 
-def _interrupt(signum, frame) -> None:
-    """`kill` and CI time-outs send SIGTERM: stop the nodes as on Ctrl-C."""
-    raise KeyboardInterrupt
+def check_input_files(args: argparse.Namespace, names: list[str], parser: argparse.ArgumentParser) -> None:
+    """Load the given script and policy as their nodes will, so a bad file fails here, in one
+    line, before any node starts (the default files are checked by the tests)."""
+    try:
+        if args.script is not None and "script" in names:
+            from lta_policies.commands import load_script
+
+            load_script(args.script)
+        if args.policy is not None and "policy" in names:
+            from lta_policies.policy_file import DEFAULT_VARIANT, load_policy
+
+            load_policy(args.policy, DEFAULT_VARIANT)
+    except ValueError as error:
+        parser.error(str(error))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -224,18 +257,19 @@ def main(argv: list[str] | None = None) -> int:
     for option, path in (("--script", args.script), ("--policy", args.policy)):
         if path is not None and not path.is_file():
             parser.error(f"{option}: no such file {path}")
-    if args.speed < 0:
-        parser.error(f"--speed must be >= 0, got {args.speed:g}")
     if args.viewer and (problem := display_problem()):
         parser.error(problem)
     names = selected_nodes(args, parser)
+    check_input_files(args, names, parser)
     record = record_path(args, parser) if "recorder" in names else None
 
     nodes = [NodeProcess(process, process_command(group, args, record, names),
                          stop_last=any(REGISTRY[n].stop_last for n in group), nodes=group)
              for process, group in process_groups(args.processes, names).items()]
-    signal.signal(signal.SIGTERM, _interrupt)
     code = Orchestrator(nodes).run(args.duration)
+    # The nodes are stopped and the recording finished: a Ctrl-C now would only cut the summary.
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
     if record is not None:
         print_summary(record)
     return code

@@ -36,3 +36,29 @@ def test_csv_and_the_builtin_demo_load(tmp_path):
     assert steps[1].vx == 0.4 and steps[1].gait == TROT and steps[1].vy == 0.0
     demo = load_script(DEMO)
     assert demo[-1].t >= 45 and {s.gait for s in demo} >= set(range(1, 8))
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("- {t: 0, vx: .nan}\n", "entry 1: vx must be finite"),
+    ("- {t: 0}\n- {t: .inf, wz: 1}\n", "entry 2: t must be finite"),
+    ("- t: 0\n  vx: [1\n", "unreadable script (while parsing a flow sequence"),
+    ("- {t: 0, vx: [1, 2]}\n", "entry 1: float() argument"),
+    ("t: 0\n", "a command script is a list of entries"),
+])
+def test_a_script_that_cannot_be_played_fails_in_one_line_naming_it(tmp_path, text, needle):
+    from lta_policies.commands import load_script
+
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    with pytest.raises(ValueError) as error:
+        load_script(path)
+    assert needle in str(error.value) and str(path) in str(error.value) and "\n" not in str(error.value)
+
+
+def test_a_csv_row_longer_than_its_header_fails_in_one_line(tmp_path):
+    from lta_policies.commands import load_script
+
+    path = tmp_path / "s.csv"
+    path.write_text("t,vx\n0,1,2\n")
+    with pytest.raises(ValueError, match="entry 1 has more values than the header"):
+        load_script(path)

@@ -11,7 +11,10 @@ from lta_sim.node_runtime import READY_LINE
 
 
 def python_node(name: str, body: str, **kw) -> NodeProcess:
-    code = f"import sys, time\nprint({READY_LINE!r}, flush=True)\n{body}"
+    """A fake node process that keeps the orchestrator's contract: ready line, SIGINT unblocked
+    once it can take it (``body`` may install a handler first: ``handler`` is run before it)."""
+    code = (f"import signal, sys, time\nprint({READY_LINE!r}, flush=True)\n{kw.pop('handler', '')}\n"
+            f"signal.pthread_sigmask(signal.SIG_UNBLOCK, {{signal.SIGINT}})\n{body}")
     return NodeProcess(name, [sys.executable, "-c", code], **kw)
 
 
@@ -34,10 +37,14 @@ def test_a_crashing_shared_process_names_the_nodes_it_hosted():
     assert "process 'stack' (nodes bridge, policy) exited with code 1" in out.getvalue()
 
 
+def bye(name: str) -> str:
+    return f"signal.signal(signal.SIGINT, lambda *a: (print('bye {name}', flush=True), sys.exit(0)))"
+
+
 def test_duration_ends_the_run_and_stops_nodes_last_ones_last():
     out = io.StringIO()
-    first = python_node("first", "import signal\nsignal.signal(signal.SIGINT, lambda *a: (print('bye first', flush=True), sys.exit(0)))\ntime.sleep(60)")
-    last = python_node("last", "import signal\nsignal.signal(signal.SIGINT, lambda *a: (print('bye last', flush=True), sys.exit(0)))\ntime.sleep(60)", stop_last=True)
+    first = python_node("first", "time.sleep(60)", handler=bye("first"))
+    last = python_node("last", "time.sleep(60)", handler=bye("last"), stop_last=True)
     code = Orchestrator([last, first], out=out).run(duration_s=0.5)
     log = out.getvalue()
     assert code == 0
@@ -63,11 +70,31 @@ def test_cli_rejects_bad_input_in_one_line_before_starting_anything(tmp_path):
         (["sim", "--bogus"], "unrecognized arguments: --bogus"),
         (["sim", "--terrain", "lava"], "invalid choice: 'lava'"),
         (["sim", "--control-rate", "-5"], "must be > 0"),
+        (["sim", "--speed", "nan"], "must be a finite number, got nan"),
+        (["sim", "--speed", "-1"], "must be >= 0"),
+        (["sim", "--duration", "inf"], "must be a finite number"),
+        (["sim", "--physics-rate", "nan"], "must be a finite number"),
+        (["sim", "--seed", "-1"], "must be an integer in 0 .. 2^63 - 1"),
     ]:
         result = run_cli(*args)
         assert result.returncode == 2, args
         assert needle in result.stderr, (args, result.stderr)
         assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+        assert result.stdout == ""  # nothing started
+
+
+def test_cli_rejects_a_bad_script_or_policy_file_in_one_line_before_starting_anything(tmp_path):
+    files = {"nan.yaml": "- {t: 0, vx: .nan}\n", "syntax.yaml": "- t: 0\n  vx: [1\n", "corrupt.pt": "PK garbage"}
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    for args, needle in [
+        (["--script", str(tmp_path / "nan.yaml")], "entry 1: vx must be finite"),
+        (["--script", str(tmp_path / "syntax.yaml")], "unreadable script (while parsing"),
+        (["--policy", str(tmp_path / "corrupt.pt")], "is not a π_L deployment file"),
+    ]:
+        result = run_cli("sim", "--no-record", *args)
+        assert result.returncode == 2, args
+        assert result.stderr.count("\n") == 1 and "error: " in result.stderr and needle in result.stderr, result.stderr
         assert result.stdout == ""  # nothing started
 
 
@@ -131,3 +158,93 @@ def test_killing_a_node_of_the_real_stack_stops_it_and_leaves_a_readable_recordi
     assert "node 'policy' exited with code -9" in out
     contents = read_contents(record)
     assert contents.topics["/lta/sim/ground_truth"].count > 100  # the MCAP stays readable
+
+
+def test_ctrl_c_while_a_node_still_imports_stops_it_cleanly_once_it_can():
+    """SIGINT reaches a node process during its imports (it starts with SIGINT blocked) only when
+    run_nodes has its handler: a clean stop, no KeyboardInterrupt traceback, no escalation."""
+    import os
+    import signal
+    import threading
+    import time
+
+    out = io.StringIO()
+    slow = NodeProcess("slow", [sys.executable, "-c", (
+        "import time; time.sleep(2.0)  # the imports of torch, MuJoCo, rclpy\n"
+        "from rclpy.node import Node\nfrom lta_sim.node_runtime import run_node\n"
+        "print('exit', run_node(lambda: Node('lta_slow')), flush=True)")])
+    threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT)).start()  # Ctrl-C while it sleeps
+    started = time.monotonic()
+    code = Orchestrator([slow], out=out).run(duration_s=30)
+    log = out.getvalue()
+    assert code == 0 and "interrupted; stopping" in log
+    assert "Traceback" not in log and "[slow] exit 0" in log, log
+    assert slow.process.returncode == 0 and time.monotonic() - started < 10, "escalated to SIGTERM"
+
+
+def start_stack(record) -> tuple[subprocess.Popen, list[str], list[int]]:
+    """The bridge and the recorder through the CLI, until ready: (process, its lines, node PIDs)."""
+    run = subprocess.Popen([sys.executable, "-m", "lta_bringup.run", "sim", "--nodes", "bridge,recorder",
+                            "--record", str(record), "--duration", "60"],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    lines: list[str] = []
+    for line in run.stdout:
+        lines.append(line)
+        if "all 2 processes ready" in line:
+            break
+    pids = [int(pid) for pid in subprocess.run(["pgrep", "-P", str(run.pid)], capture_output=True,
+                                               text=True).stdout.split()]
+    assert len(pids) == 2, lines
+    return run, lines, pids
+
+
+def finished_message_count(record) -> int:
+    """Messages in the MCAP's summary, which only a recorder that finished the file writes."""
+    from mcap.reader import make_reader
+
+    with open(record, "rb") as stream:
+        return make_reader(stream).get_summary().statistics.message_count
+
+
+def test_any_number_of_ctrl_c_ends_in_one_clean_stop(tmp_path):
+    import signal
+    import time
+
+    record = tmp_path / "run.mcap"
+    run, lines, _ = start_stack(record)
+    time.sleep(1.0)
+    for _ in range(3):  # the second came 0.3 s after the first, inside stop()
+        run.send_signal(signal.SIGINT)
+        time.sleep(0.3)
+    out = "".join(lines) + run.communicate(timeout=60)[0]
+    assert run.returncode == 0, out
+    assert "Traceback" not in out and out.count("interrupted; stopping") == 1, out
+    assert "already stopping" in out
+    assert finished_message_count(record) > 0
+
+
+def test_node_processes_die_with_a_killed_orchestrator(tmp_path):
+    import os
+    import time
+
+    from lta_sim.testing import wait_until
+
+    record = tmp_path / "run.mcap"
+    run, _, pids = start_stack(record)
+    time.sleep(1.0)
+    run.kill()
+    run.wait(timeout=10)
+
+    def gone(pid: int) -> bool:  # exited, or a zombie nobody reaps yet
+        try:
+            return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] == "Z"
+        except FileNotFoundError:
+            return True
+
+    try:
+        assert wait_until(lambda: all(gone(pid) for pid in pids), timeout=15), "orphaned node processes"
+    finally:
+        for pid in pids:
+            if not gone(pid):
+                os.kill(pid, 9)
+    assert finished_message_count(record) > 0  # the recorder stopped cleanly, on SIGTERM

@@ -13,6 +13,7 @@ from rclpy.node import Node
 
 from lta_estimator.estimator import EstimatedState, StateEstimator
 from lta_sim import constants, conversions
+from lta_sim.inputs import Problem, RejectLog, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
@@ -59,6 +60,7 @@ class EstimatorNode(Node):
         self.prior: np.ndarray | None = None
         self.gate = conversions.StampGate()
         self.was_valid = False
+        self.reject = RejectLog(self.get_logger().warning)
 
         self.pub = self.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
         self.create_subscription(SensorState, "/lta/sensor_state", self.on_sensor, RELIABLE)
@@ -66,16 +68,24 @@ class EstimatorNode(Node):
             self.create_subscription(GaitReference, "/lta/gait_reference", self.on_reference, RELIABLE)
 
     def on_reference(self, msg: GaitReference) -> None:
+        # The estimator reads only the contacts (booleans) and the stamp.
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject("/lta/gait_reference", problem, "keeping the last contact prior")
+            return
         self.prior = np.asarray(msg.contact_ref, dtype=float)[None]
 
     def on_sensor(self, msg: SensorState) -> None:
+        # Only the stamp is checked here: the core cleans bad values and names them (a reset).
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject("/lta/sensor_state", problem, "dropped")
+            return
         if not self.gate.fresh(msg.header.stamp):
             if self.gate.answer is not None:
                 self.pub.publish(self.gate.answer)
             return
         state, diagnostics = self.core.update(conversions.sensor_data(msg), contact_prior=self.prior)
         for reason in diagnostics.reasons:
-            self.get_logger().warning(f"filter reset: {reason}")
+            self.reject("/lta/sensor_state", Problem(reason), "filter reset, estimate invalid until it converges")
         valid = bool(state.valid[0])
         if valid != self.was_valid:
             self.get_logger().info("estimate valid" if valid else "estimate invalid while the filter converges")

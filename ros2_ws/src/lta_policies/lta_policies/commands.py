@@ -10,6 +10,7 @@ Each source's ``update(t)`` returns (v_cmd (N, 3) [v_x, v_y, ω_z], gait (N,)) f
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -177,19 +178,26 @@ def parse_entries(rows: list[dict], source: str) -> list[Step]:
     for i, row in enumerate(rows, 1):
         if not isinstance(row, dict) or "t" not in row:
             raise ValueError(f"{source}: entry {i} needs a time t")
+        if None in row:  # csv.DictReader's key for the values beyond the header
+            raise ValueError(f"{source}: entry {i} has more values than the header has fields")
         unknown = set(row) - {"t", *SCRIPT_FIELDS}
         if unknown:
             raise ValueError(f"{source}: entry {i} has unknown field(s) {', '.join(sorted(unknown))}")
         try:
-            t = float(row["t"])
+            t = float(row["t"])  # TypeError (a list, a mapping, a CSV row longer than its header) below
             for key in ("vx", "vy", "wz"):
                 if row.get(key) not in (None, ""):
                     state[key] = float(row[key])
             gait = row.get("gait")
             if gait not in (None, ""):
                 state["gait"] = AUTO if str(gait).lower() == "auto" else parse_gait(str(gait))
-        except ValueError as error:
-            raise ValueError(f"{source}: entry {i}: {error}") from error
+        except (ValueError, TypeError) as error:
+            raise ValueError(f"{source}: entry {i}: {one_line(error)}") from error
+        # A NaN would be dropped by the selector tick after tick, and lockstep would wait forever.
+        bad = [name for name, value in (("t", t), *((k, state[k]) for k in ("vx", "vy", "wz")))
+               if not math.isfinite(value)]
+        if bad:
+            raise ValueError(f"{source}: entry {i}: {', '.join(bad)} must be finite")
         if t < last_t:
             raise ValueError(f"{source}: entry {i} at t = {t} comes before the previous one")
         last_t = t
@@ -199,17 +207,26 @@ def parse_entries(rows: list[dict], source: str) -> list[Step]:
     return steps
 
 
+def one_line(error: Exception) -> str:
+    """An error's message on one line (PyYAML's span lines, with a caret under the fault)."""
+    return " ".join(str(error).split())
+
+
 def load_script(path: Path) -> list[Step]:
-    """A command script from a YAML list or a CSV with a header row."""
+    """A command script from a YAML list or a CSV with a header row; ValueError in one line,
+    naming the file, when it cannot be played."""
     if not path.is_file():
         raise ValueError(f"no such command script: {path}")
-    text = path.read_text()
-    if path.suffix.lower() == ".csv":
-        rows = list(csv.DictReader(text.splitlines()))
-    else:
-        rows = yaml.safe_load(text)
-        if not isinstance(rows, list):
-            raise ValueError(f"{path}: a command script is a list of entries")
+    try:
+        text = path.read_text()
+        if path.suffix.lower() == ".csv":
+            rows = list(csv.DictReader(text.splitlines()))
+        else:
+            rows = yaml.safe_load(text)
+    except (yaml.YAMLError, UnicodeDecodeError, OSError) as error:
+        raise ValueError(f"{path}: unreadable script ({one_line(error)})") from error
+    if not isinstance(rows, list):
+        raise ValueError(f"{path}: a command script is a list of entries")
     return parse_entries(rows, str(path))
 
 

@@ -17,9 +17,11 @@ from geometry_msgs.msg import Twist
 from lta_msgs.msg import GaitCommand, RobotState, ScriptCommand
 from rclpy.node import Node
 
-from lta_bgs.gaits import NAMES, NUM_GAITS, STAND, parse_gait
+from lta_bgs.gaits import NAMES, STAND, parse_gait
+from lta_bgs.validation import gait_id_problem
 from lta_policies.commands import RUN_FROUDE, froude_gait, is_still
 from lta_sim import conversions
+from lta_sim.inputs import RejectLog, non_finite_problem, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
@@ -51,6 +53,7 @@ class GaitSelectorNode(Node):
         self.override: int | None = None
         self.gate = conversions.StampGate()
         self.last: int | None = None
+        self.reject = RejectLog(self.get_logger().warning)
         self.pub = self.create_publisher(GaitCommand, "/lta/gait_command", RELIABLE)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
@@ -60,27 +63,37 @@ class GaitSelectorNode(Node):
         self.get_logger().info(f"gait selector '{selector}'")
 
     def on_cmd_vel(self, msg: Twist) -> None:
-        if not self.command.on_twist(msg):
-            self.get_logger().warning("rejected a /cmd_vel with NaN/inf; keeping the last command",
-                                      throttle_duration_sec=1.0)
+        if problem := self.command.on_twist(msg):
+            self.reject("/cmd_vel", problem, "keeping the last command")
 
     def on_script(self, msg: ScriptCommand) -> None:
-        if not self.command.on_script(msg):
-            self.get_logger().warning("rejected a ScriptCommand with NaN/inf", throttle_duration_sec=1.0)
-        elif self.held is not None and self.command.has_script(self.held.header.stamp):
+        """A bad field is replaced, not the message dropped: lockstep waits for every scripted tick."""
+        topic = conversions.VelocityCommand.TOPIC_SCRIPT
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject(topic, problem, "dropped")
+            return
+        v_cmd, gait = np.asarray(msg.velocity_command, dtype=float), int(msg.gait)
+        if problem := non_finite_problem(velocity_command=v_cmd):
+            self.reject(topic, problem, "zero velocity on its tick")
+            v_cmd = np.zeros(3)
+        if problem := gait_id_problem(gait, (GaitCommand.AUTO,)):
+            self.reject(topic, problem, f"'{self.selector}' chooses the gait of its tick")
+            gait = GaitCommand.AUTO
+        self.command.on_script(msg.header.stamp, v_cmd, gait)
+        if self.held is not None and self.command.has_script(self.held.header.stamp):
             held, self.held = self.held, None
             self.on_state(held)
 
     def on_override(self, msg: GaitCommand) -> None:
-        if msg.gait == GaitCommand.AUTO:
+        if problem := gait_id_problem(msg.gait, (GaitCommand.AUTO,)):
+            self.reject("/lta/gait_override", problem, "the override is unchanged")
+        elif msg.gait == GaitCommand.AUTO:
             if self.override is not None:
                 self.get_logger().info(f"override released: back to '{self.selector}'")
             self.override = None
-        elif msg.gait < NUM_GAITS:
+        else:
             self.override = int(msg.gait)
             self.get_logger().info(f"override: {NAMES[msg.gait]}")
-        else:
-            self.get_logger().warning(f"rejected override with unknown gait id {msg.gait}")
 
     def choose(self, v_cmd: np.ndarray, scripted: int) -> tuple[int, int]:
         if self.override is not None:
@@ -92,6 +105,11 @@ class GaitSelectorNode(Node):
         return froude_gait(v_cmd, self.run_froude), GaitCommand.SOURCE_RULE
 
     def on_state(self, msg: RobotState) -> None:
+        # The selector reads only the stamp of the state: its other fields are the scheduler's
+        # and π_L's to check.
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject("/lta/robot_state", problem, "dropped")
+            return
         if (self.wait_for_script and not self.command.has_script(msg.header.stamp)
                 and self.count_publishers("/cmd_vel") <= 1):
             self.held = msg  # answered when the script's command for this tick arrives

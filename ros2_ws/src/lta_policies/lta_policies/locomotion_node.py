@@ -19,9 +19,11 @@ from rclpy.node import Node
 from lta_bgs.scheduler import beta_l
 from lta_estimator.node import estimated_state
 from lta_policies import SHIPPED_LOCOMOTION_POLICY
-from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation, observation_dim
-from lta_policies.ppo_config import load_actor
+from lta_bgs.validation import gait_reference_problem
+from lta_policies.observation import joint_targets, locomotion_observation, non_finite_terms
+from lta_policies.policy_file import DEFAULT_VARIANT, load_policy
 from lta_sim import constants, conversions
+from lta_sim.inputs import Problem, RejectLog, robot_state_problem, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 
 RELIABLE = reliable_qos()
@@ -31,17 +33,14 @@ class LocomotionPolicyNode(Node):
     def __init__(self, **node_options) -> None:
         super().__init__("lta_locomotion_policy", **node_options)
         path = Path(self.declare_parameter("policy", str(SHIPPED_LOCOMOTION_POLICY)).value)
-        self.variant = self.declare_parameter("variant", "bio").value
-        if self.variant not in VARIANTS:
-            raise NodeConfigError(f"unknown variant '{self.variant}'; valid: {', '.join(VARIANTS)}")
-        if not path.is_file():
-            raise NodeConfigError(f"no policy file {path}")
+        self.variant = self.declare_parameter("variant", DEFAULT_VARIANT).value
         # One thread: a 69-input MLP gains nothing from more, and idle OpenMP workers spin.
         torch.set_num_threads(1)
-        self.actor = load_actor(path)
-        if self.actor.obs_dim != observation_dim(self.variant):
-            raise NodeConfigError(f"{path} takes {self.actor.obs_dim} inputs; variant '{self.variant}' "
-                                  f"gives {observation_dim(self.variant)}")
+        try:
+            self.actor = load_policy(path, self.variant)
+        except ValueError as error:
+            raise NodeConfigError(str(error)) from error
+        self.reject = RejectLog(self.get_logger().warning)
         self.ticks = conversions.TickJoin(("state", "reference"))
         self.gate = conversions.StampGate()
         self.pub = self.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
@@ -50,10 +49,16 @@ class LocomotionPolicyNode(Node):
         self.get_logger().info(f"π_L ({self.variant}) from {path}")
 
     def on_state(self, msg: RobotState) -> None:
-        self.join(msg.header.stamp, state=msg)
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject("/lta/robot_state", problem, "dropped")
+        else:
+            self.join(msg.header.stamp, state=msg)
 
     def on_reference(self, msg: GaitReference) -> None:
-        self.join(msg.header.stamp, reference=msg)
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject("/lta/gait_reference", problem, "dropped")
+        else:
+            self.join(msg.header.stamp, reference=msg)
 
     def join(self, stamp, state: RobotState | None = None, reference: GaitReference | None = None) -> None:
         """Act once both messages of a tick are here; answer a re-offered tick again."""
@@ -69,13 +74,29 @@ class LocomotionPolicyNode(Node):
         self.pub.publish(self.gate.answer)
 
     def act(self, state: RobotState, ref: GaitReference, t: float) -> JointCommand:
+        """π_L's command for the tick; damping when an input or the action is unusable (the tick
+        is still answered, so lockstep goes on and the bridge never holds a stale target)."""
+        for topic, problem in (("/lta/robot_state", robot_state_problem(state)),
+                               ("/lta/gait_reference", gait_reference_problem(ref))):
+            if problem:
+                self.reject(topic, problem, "damping this tick")
+                return damping_command(t)
         beta = beta_l(np.asarray(ref.contact_ref)[None], np.asarray(ref.foot_x_ref)[None],
                       np.asarray(ref.foot_y_ref)[None], np.asarray(ref.foot_z_ref)[None])
         v_cmd = np.asarray(ref.velocity_command, dtype=float)[None]  # what the scheduler used
         obs = locomotion_observation(beta, estimated_state(state).vector(), v_cmd, self.variant)
         with torch.inference_mode():
             action = self.actor(torch.as_tensor(obs, dtype=torch.float32)).numpy().astype(float)
+        if not np.isfinite(action).all():  # finite inputs far outside training overflow the MLP
+            self.reject("/lta/joint_command", Problem("non-finite action", ", ".join(non_finite_terms(obs, self.variant))
+                                                      or "finite observation"), "damping this tick")
+            return damping_command(t)
         return conversions.joint_command_msg(joint_targets(action)[0], constants.KP, constants.KD, t)
+
+
+def damping_command(t: float) -> JointCommand:
+    """The bridge's safe mode as a command: no stiffness (the targets do not matter), damping only."""
+    return conversions.joint_command_msg(constants.NOMINAL_Q, 0.0, constants.DAMPING_KD, t)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -15,7 +15,7 @@ from lta_policies.gait_selector_node import GaitSelectorNode  # noqa: E402
 from lta_policies.locomotion_node import RELIABLE, LocomotionPolicyNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
 from lta_sim.node_runtime import NodeConfigError  # noqa: E402
-from lta_sim.testing import in_process, spin_for, spin_until, wire  # noqa: E402
+from lta_sim.testing import in_process, spin_for, spin_until, standing_state, wire  # noqa: E402
 
 
 def test_froude_rule_stands_trots_and_runs():
@@ -23,15 +23,6 @@ def test_froude_rule_stands_trots_and_runs():
     assert froude_gait(np.array([0.5, 0.0, 0.0])) == TROT
     assert froude_gait(np.array([1.5, 0.0, 0.0])) == RUN
     assert froude_gait(np.array([0.0, 0.0, 0.5])) == TROT  # turning on the spot is not standing
-
-
-def state_at(k: int) -> RobotState:
-    msg = RobotState(base_height=constants.NOMINAL_BASE_HEIGHT, valid=True)
-    msg.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
-    msg.gravity_body = np.array([0.0, 0.0, 1.0])
-    msg.q = constants.NOMINAL_Q.astype(float)
-    msg.contact = [True] * 4
-    return msg
 
 
 def test_override_wins_and_auto_releases_it():
@@ -46,7 +37,7 @@ def test_override_wins_and_auto_releases_it():
                 pub_override.publish(GaitCommand(gait=override))
                 held = None if override == GaitCommand.AUTO else override
                 spin_until(executor, lambda: selector.override == held)
-            pub_state.publish(state_at(k))
+            pub_state.publish(standing_state(k))
             spin_until(executor, lambda: len(got) > k)
         assert [g.gait for g in got] == [TROT, BOUND, BOUND, TROT]
         assert got[1].source == GaitCommand.SOURCE_OVERRIDE and got[3].source == GaitCommand.SOURCE_RULE
@@ -68,7 +59,7 @@ def test_policy_answers_each_tick_once_both_inputs_arrived_in_either_order():
         for k in range(4):
             ref = GaitReference(contact_ref=[True] * 4)
             ref.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
-            first, second = ((pub_state, state_at(k)), (pub_ref, ref)) if k % 2 else ((pub_ref, ref), (pub_state, state_at(k)))
+            first, second = ((pub_state, standing_state(k)), (pub_ref, ref)) if k % 2 else ((pub_ref, ref), (pub_state, standing_state(k)))
             first[0].publish(first[1])
             spin_for(executor, 5)
             assert len(commands) == k  # half a tick: no answer yet
@@ -94,12 +85,12 @@ def test_selector_rejects_bad_commands_and_times_out_to_zero(monkeypatch):
         pub_cmd.publish(conversions.twist_msg(float("nan"), 0.0, 0.0))  # rejected: 0.5 holds
         pub_override.publish(GaitCommand(gait=42))  # rejected: no override
         spin_until(executor, lambda: selector.command.latest[0] == 0.5)
-        pub_state.publish(state_at(0))
+        pub_state.publish(standing_state(0))
         spin_until(executor, lambda: len(got) > 0)
         assert got[0].gait == TROT and list(got[0].velocity_command) == [0.5, 0.0, 0.0]
         import time
 
         time.sleep(0.3)                            # no /cmd_vel for longer than the timeout
-        pub_state.publish(state_at(1))
+        pub_state.publish(standing_state(1))
         spin_until(executor, lambda: len(got) > 1)
         assert got[1].gait == STAND and list(got[1].velocity_command) == [0.0, 0.0, 0.0]

@@ -16,6 +16,7 @@ node publishes joint commands, so the simulator can be run and recorded alone.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -27,6 +28,7 @@ from std_srvs.srv import Trigger
 
 from lta_sim import constants, conversions
 from lta_sim.backend import MujocoBackend
+from lta_sim.inputs import RejectLog, joint_command_problem, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, display_problem, latched_qos, reliable_qos, run_node
 from lta_sim.terrain import TERRAINS
 
@@ -59,6 +61,10 @@ class BridgeNode(Node):
             raise NodeConfigError(f"unknown terrain '{self.terrain}'; valid: {', '.join(TERRAINS)}")
         if self.mode not in MODES:
             raise NodeConfigError(f"unknown mode '{self.mode}'; valid: {', '.join(MODES)}")
+        numbers = {"control_rate": control_rate, "physics_rate": physics_rate, "speed": self.speed,
+                   "watchdog_timeout": self.watchdog_timeout, "status_period": self.status_period}
+        if not_finite := [name for name, value in numbers.items() if not math.isfinite(value)]:
+            raise NodeConfigError(f"{', '.join(not_finite)} must be finite")
         if control_rate <= 0 or physics_rate <= 0:
             raise NodeConfigError(f"rates must be positive (control_rate={control_rate}, physics_rate={physics_rate})")
         decimation = physics_rate / control_rate
@@ -87,6 +93,7 @@ class BridgeNode(Node):
         self.latencies: list[float] = []
         self.ticks = self.missed = 0
         self.started_wall = time.monotonic()
+        self.reject = RejectLog(self.get_logger().warning)
 
         self.pub_sensor = self.create_publisher(SensorState, "/lta/sensor_state", RELIABLE)
         self.pub_imu = self.create_publisher(Imu, "/lta/imu", RELIABLE)
@@ -123,11 +130,9 @@ class BridgeNode(Node):
 
     # --- inputs -------------------------------------------------------------------------
     def on_command(self, msg: JointCommand) -> None:
-        problem = conversions.joint_command_problem(msg)
-        if problem:
+        if problem := joint_command_problem(msg):
             kept = "the last valid command" if self.command is not None else "damping"
-            self.get_logger().warning(f"rejected JointCommand: {problem}; keeping {kept}",
-                                      throttle_duration_sec=1.0)
+            self.reject("/lta/joint_command", problem, f"keeping {kept}")
             return
         self.command = msg
         self.last_command_wall = time.monotonic()
@@ -142,6 +147,10 @@ class BridgeNode(Node):
                     self.advance_pending()
 
     def on_announced(self, msg: ScriptCommand) -> None:
+        # The bridge reads only the stamp (how far the script has announced); the selector checks the rest.
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject(conversions.VelocityCommand.TOPIC_SCRIPT, problem, "dropped")
+            return
         self.announced_until = max(self.announced_until, conversions.seconds(msg.header.stamp))
         if self.pending is not None and self.speed == 0:
             self.advance_pending()

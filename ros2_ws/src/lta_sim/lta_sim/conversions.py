@@ -6,7 +6,6 @@ message, or a message to a batch of one.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -16,6 +15,7 @@ from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth
 from sensor_msgs.msg import Imu, JointState
 
 from lta_sim import constants
+from lta_sim.inputs import Problem, twist_problem
 from lta_sim.state import GroundTruth, SensorData
 
 
@@ -119,19 +119,6 @@ def joint_command_msg(position: np.ndarray, kp: float, kd: float, t: float) -> J
     return msg
 
 
-def joint_command_problem(msg: JointCommand) -> str | None:
-    """Why a JointCommand cannot be applied, or None when it is valid."""
-    if len(msg.position) != constants.NUM_JOINTS:
-        return f"position has {len(msg.position)} values, expected {constants.NUM_JOINTS}"
-    if not all(math.isfinite(v) for v in msg.position):
-        return "position holds NaN or inf"
-    for name in ("kp", "kd"):
-        gain = getattr(msg, name)
-        if not math.isfinite(gain) or gain < 0:
-            return f"{name} = {gain} is not a finite, non-negative gain"
-    return None
-
-
 class StampGate:
     """Passes each stamp once, in order, and remembers what the node answered to it.
 
@@ -203,27 +190,23 @@ class VelocityCommand:
         self.scripted: dict[int, tuple[np.ndarray, int]] = {}
         self.keep = keep
 
-    def on_twist(self, msg) -> bool:
-        """Take a Twist; False (and nothing changes) when it holds NaN or inf."""
-        v = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=float)
-        if not np.all(np.isfinite(v)):
-            return False
-        self.latest, self.latest_wall = v, time.monotonic()
-        return True
+    def on_twist(self, msg) -> Problem | None:
+        """Take a Twist, or leave everything as it was and say why not."""
+        if problem := twist_problem(msg):
+            return problem
+        self.latest = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=float)
+        self.latest_wall = time.monotonic()
+        return None
 
     def twist_timed_out(self) -> bool:
         """A Twist came, then none for TWIST_TIMEOUT_S: the latest one no longer holds."""
         return self.latest_wall is not None and time.monotonic() - self.latest_wall > self.TWIST_TIMEOUT_S
 
-    def on_script(self, msg) -> bool:
-        """Take a ScriptCommand; False when its command holds NaN or inf."""
-        v = np.asarray(msg.velocity_command, dtype=float)
-        if not np.all(np.isfinite(v)):
-            return False
-        self.scripted[nanoseconds(msg.header.stamp)] = (v, int(msg.gait))
+    def on_script(self, stamp_msg: Time, v_cmd: np.ndarray, gait: int) -> None:
+        """The command and gait of a ScriptCommand, as its node checked them, for its tick."""
+        self.scripted[nanoseconds(stamp_msg)] = (v_cmd, gait)
         if len(self.scripted) > self.keep:
             self.scripted.pop(min(self.scripted))
-        return True
 
     def has_script(self, stamp_msg: Time) -> bool:
         return nanoseconds(stamp_msg) in self.scripted

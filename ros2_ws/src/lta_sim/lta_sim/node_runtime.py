@@ -15,6 +15,9 @@ import time
 from typing import Callable
 
 READY_LINE = "[lta] node ready"
+# Set by the orchestrator to its PID: its node processes die with it (``die_with_parent``).
+PARENT_PID_ENV = "LTA_ORCHESTRATOR_PID"
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 # Keep DDS discovery on this machine unless the user chose otherwise: the stack is one robot's
 # processes, and multicast beyond loopback is neither needed nor welcome on shared networks.
@@ -71,6 +74,23 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
+def die_with_parent() -> bool:
+    """Under the orchestrator, have the kernel send SIGTERM when it dies, even by SIGKILL
+    (Linux's parent-death signal); False when it is gone already, before the request.
+
+    Elsewhere, or run by hand (no PARENT_PID_ENV), this does nothing and returns True.
+    """
+    parent = os.environ.get(PARENT_PID_ENV)
+    if parent is None or not sys.platform.startswith("linux"):
+        return True
+    import ctypes
+
+    if ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0) != 0:
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
+    # A parent that died before the request sends nothing: this process now has another one.
+    return os.getppid() == int(parent)
+
+
 def run_node(make_node: Callable[[], object], args: list[str] | None = None) -> int:
     """One node in this process: ``run_nodes([make_node], args)``."""
     return run_nodes([make_node], args)
@@ -79,26 +99,34 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None) -> 
 def run_nodes(factories: list[Callable[[], object]], args: list[str] | None = None) -> int:
     """rclpy.init, build the nodes, announce readiness, spin them on one executor until SIGINT / SIGTERM.
 
-    The signals only set a flag: the nodes then keep spinning for the longest ``drain_seconds``
-    among them (the recorder uses this to write what is already queued), and each node's
-    ``close()`` runs before rclpy shuts down, while the node can still publish and log.
+    The signals only set a flag (the orchestrator's death sends SIGTERM, ``die_with_parent``):
+    the nodes then keep spinning for the longest ``drain_seconds`` among them (the recorder uses
+    this to write what is already queued), and each node's ``close()`` runs before rclpy shuts
+    down, while the node can still publish and log.
     """
     apply_discovery_defaults()
     import rclpy
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     from rclpy.signals import SignalHandlerOptions
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    # The orchestrator starts its nodes with SIGINT blocked: one that came during the imports
+    # is delivered now, to the handler, and stops the node cleanly once it is built.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if not die_with_parent():
+        stop.set()
     nodes = []
     try:
         try:
             executor = make_executor()
             for make in factories:
                 nodes.append(make())
-        except NodeConfigError as error:
-            print(f"error: {error}", file=sys.stderr, flush=True)
+        # A parameter of the wrong type (``-p speed:=fast``) is rclpy's to detect, the user's to fix.
+        except (NodeConfigError, InvalidParameterTypeException, InvalidParameterValueException) as error:
+            print(f"error: {' '.join(str(error).split())}", file=sys.stderr, flush=True)
             return 2
         # Everything built so far lives as long as the process: keep it out of the collector's
         # sweeps, whose full passes over torch's and rclpy's objects stall a tick for tens of ms.

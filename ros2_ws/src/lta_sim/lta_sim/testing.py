@@ -7,6 +7,22 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 
+def standing_state(k: int):
+    """A valid RobotState of a robot standing at tick k: what the scheduler, the selector and
+    π_L expect from the estimator."""
+    import numpy as np
+    from lta_msgs.msg import RobotState
+
+    from lta_sim import constants, conversions
+
+    msg = RobotState(base_height=constants.NOMINAL_BASE_HEIGHT, valid=True)
+    msg.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
+    msg.gravity_body = np.array([0.0, 0.0, 1.0])
+    msg.q = constants.NOMINAL_Q.astype(float)
+    msg.contact = [True] * 4
+    return msg
+
+
 def wait_until(predicate: Callable[[], object], timeout: float = 10.0, period: float = 0.01) -> bool:
     """Poll ``predicate()`` every ``period`` s until it is true (True) or ``timeout`` s pass
     (False): for what another process does, where no executor is spun."""

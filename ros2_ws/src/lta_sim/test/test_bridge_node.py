@@ -154,10 +154,11 @@ def test_bad_joint_commands_are_rejected_and_the_robot_keeps_standing(ros_node):
         short = JointCommand(position=[0.0] * 5, kp=25.0, kd=1.0)
         nan = conversions.joint_command_msg(np.full(12, np.nan), 25.0, 1.0, 0.0)
         pub.publish(short)
-        assert bridge.wait_for_line("position has 5 values, expected 12")
-        time.sleep(1.1)  # past the log throttle
-        pub.publish(nan)
-        assert bridge.wait_for_line("position holds NaN or inf")
+        assert bridge.wait_for_line("wrong number of joint targets (5, expected 12)")
+        pub.publish(nan)  # another cause: its own line, not throttled with the first
+        assert bridge.wait_for_line("NaN or inf (position)")
+        # The stand pose sinks for about 1.5 s after the spawn: compare heights after that.
+        spin_until(ros_node, lambda: truths and conversions.seconds(truths[-1].header.stamp) > 2.0)
         truths.clear()
         spin_until(ros_node, lambda: len(truths) > 20)
         assert all(abs(t.base_height - truths[0].base_height) < 0.02 for t in truths)
@@ -183,6 +184,8 @@ def test_status_line_reports_speed_and_distance_on_simulated_time():
     ({"control_rate": -1.0}, "rates must be positive"),
     ({"mode": "turbo"}, "unknown mode 'turbo'"),
     ({"status_period": -1.0}, "status_period must be >= 0"),
+    ({"speed": ".nan"}, "speed must be finite"),
+    ({"speed": "fast"}, "speed"),
 ])
 def test_bad_parameters_fail_at_start_with_one_line(params, needle):
     bridge = Bridge(**params)

@@ -1,0 +1,104 @@
+"""The checks of subscribed messages and their throttled log line; the bridge fed fuzzed commands."""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from builtin_interfaces.msg import Time  # noqa: E402
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from lta_msgs.msg import JointCommand, RobotState  # noqa: E402
+
+from lta_sim import constants, conversions  # noqa: E402
+from lta_sim.fuzzing import joint_commands, script_commands  # noqa: E402
+from lta_sim.inputs import MAX_KP, Problem, RejectLog, joint_command_problem, robot_state_problem, stamp_problem  # noqa: E402
+from lta_sim.testing import in_process  # noqa: E402
+
+
+def valid_command(**changes) -> JointCommand:
+    msg = conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, 0.01)
+    for name, value in changes.items():
+        setattr(msg, name, value)
+    return msg
+
+
+def test_stamps_must_be_times_of_the_simulation():
+    assert stamp_problem(Time(sec=3, nanosec=999_999_999)) is None
+    assert stamp_problem(Time(sec=-1, nanosec=0)).cause == "negative stamp"
+    assert stamp_problem(Time(sec=0, nanosec=10**9)).cause == "malformed stamp"
+
+
+@pytest.mark.parametrize("changes, cause", [
+    ({}, None),
+    ({"position": [0.0] * 11}, "wrong number of joint targets"),
+    ({"position": list(constants.NOMINAL_Q[:11]) + [math.nan]}, "NaN or inf"),
+    ({"kd": math.inf}, "NaN or inf"),
+    ({"position": list(constants.NOMINAL_Q[:11]) + [constants.JOINT_UPPER[11] + 1e-9]},
+     "joint target beyond its limits"),
+    ({"kp": MAX_KP + 1.0}, "gain out of range"),
+    ({"kd": -0.1}, "gain out of range"),
+])
+def test_joint_commands_need_twelve_finite_targets_within_limits_and_sane_gains(changes, cause):
+    problem = joint_command_problem(valid_command(**changes))
+    assert (problem and problem.cause) == cause
+
+
+def test_a_problem_names_the_fields_and_joints_at_fault():
+    problem = joint_command_problem(valid_command(position=[*constants.JOINT_LOWER[:-1], -9.0]))
+    assert str(problem) == f"joint target beyond its limits ({constants.JOINT_NAMES[-1]})"
+    state = RobotState(v_body=[0.0, math.nan, 0.0], base_height=math.inf)
+    assert str(robot_state_problem(state)) == "NaN or inf (v_body, base_height)"
+
+
+def test_reject_log_writes_one_line_per_cause_and_period_and_counts_the_rest():
+    lines, now = [], [0.0]
+    log = RejectLog(lines.append, period_s=1.0, clock=lambda: now[0])
+    for _ in range(5):
+        log("/a", Problem("NaN or inf", "x"), "dropped")
+    log("/a", Problem("negative stamp"), "dropped")  # another cause: not hidden by the flood
+    log("/b", Problem("NaN or inf", "x"), "dropped")  # another topic
+    now[0] = 1.5
+    log("/a", Problem("NaN or inf", "y"), "dropped")
+    assert lines == ["rejected /a: NaN or inf (x); dropped", "rejected /a: negative stamp; dropped",
+                     "rejected /b: NaN or inf (x); dropped",
+                     "rejected /a: NaN or inf (y); dropped [4 more since the last report]"]
+
+
+@pytest.fixture(scope="module")
+def bridge():
+    from lta_sim.bridge_node import BridgeNode
+
+    # speed 0: a valid command for the offered tick steps the simulation at once, no timer needed.
+    with in_process(partial(BridgeNode, cli_args=["--ros-args", "-p", "speed:=0.0"])) as (_, _, node):
+        yield node
+
+
+@settings(max_examples=150, deadline=None)
+@given(command=joint_commands(), answer_the_tick=st.booleans())
+def test_the_bridge_applies_only_valid_commands_and_stays_finite(bridge, command, answer_the_tick):
+    if answer_the_tick:  # the stamp of the offered tick, so that a valid command steps the simulation
+        command.header.stamp = conversions.stamp(bridge.sim_time)
+    on_tick = abs(conversions.seconds(command.header.stamp) - bridge.sim_time) < 0.5 * constants.CONTROL_DT
+    ticks = bridge.ticks
+    bridge.on_command(command)
+    assert bridge.ticks == ticks + (on_tick and joint_command_problem(command) is None)
+    if bridge.command is not None:
+        assert joint_command_problem(bridge.command) is None
+    for field in ("q", "q_dot", "tau", "gyro", "accelerometer", "foot_force"):
+        assert np.isfinite(getattr(bridge.sensor, field)).all(), field
+
+
+@settings(max_examples=50, deadline=None)
+@given(announced=script_commands())
+def test_the_bridge_reads_only_well_formed_script_stamps(bridge, announced):
+    before = bridge.announced_until
+    bridge.on_announced(announced)
+    if stamp_problem(announced.header.stamp):
+        assert bridge.announced_until == before
+    else:
+        assert bridge.announced_until == max(before, conversions.seconds(announced.header.stamp))
