@@ -2,10 +2,15 @@
 ground only, see docs/design.md, "A π_L that stays up on rough ground").
 
 Each robot has a roughness level, the band of the terrain it is spawned on. An episode that runs
-to its time limit moves the robot one level up, a fall one level down; a robot that masters the
-top level goes to a random level, so that the easy bands are not forgotten (the scheme of
-Rudin et al., "Learning to walk in minutes", 2021). Robots spawn on their band's centre line,
-facing along it (+x), so that walking keeps them on it.
+to its time limit while tracking its commands moves the robot one level up; a fall, or an
+episode that kept far off its commands, one level down; a robot that masters the top level goes
+to a random level, so that the easy bands are not forgotten (the scheme of Rudin et al.,
+"Learning to walk in minutes", 2021, who judge tracking by the distance walked). Robots spawn on
+their band's centre line, facing along it (+x), so that walking keeps them on it.
+
+Why tracking counts: promoted for surviving alone, the policy learnt to survive the rough bands
+by giving up its commands (session 5: in 1300 iterations the training velocity error rose from
+0.35 to 0.72 and Figure 3a's flat cmd_err from 0.20 to 0.68, while h2's falls fell from 113 to 8).
 """
 
 from __future__ import annotations
@@ -18,6 +23,10 @@ NUM_LEVELS = len(CURRICULUM_MAX_HEIGHTS)
 SPAWN_X_RANGE = (-CURRICULUM_HALF_SIZE + 2.0, -2.0)   # [m]: most of a 10 s episode stays on the field
 SPAWN_Y_SPREAD = 1.0                                  # [m] about the band's centre line
 SPAWN_YAW_SPREAD = 0.3                                # [rad] about +x
+# An episode's mean ||v - v_cmd|| over [v_x, v_y, ω_z] (metrics.velocity_error): the shipped
+# flat-trained π_L averaged 0.35 on the first levels; twice that is walking elsewhere.
+PROMOTE_BELOW_ERROR = 0.35
+DEMOTE_ABOVE_ERROR = 0.7
 
 
 class TerrainCurriculum:
@@ -29,9 +38,12 @@ class TerrainCurriculum:
         self.rng = rng
         self.levels = rng.integers(0, initial_max_level + 1, num_envs)
 
-    def update(self, ids: np.ndarray, fell: np.ndarray) -> None:
-        """Robots ``ids`` finished an episode; ``fell`` (len(ids),) says which by falling."""
-        levels = self.levels[ids] + np.where(fell, -1, 1)
+    def update(self, ids: np.ndarray, fell: np.ndarray, velocity_error: np.ndarray) -> None:
+        """Robots ``ids`` finished an episode; ``fell`` says which by falling, ``velocity_error``
+        is each one's mean over the episode."""
+        down = fell | (velocity_error > DEMOTE_ABOVE_ERROR)
+        up = ~down & (velocity_error < PROMOTE_BELOW_ERROR)
+        levels = self.levels[ids] + up.astype(int) - down.astype(int)
         mastered = levels >= NUM_LEVELS
         levels[mastered] = self.rng.integers(0, NUM_LEVELS, int(mastered.sum()))
         self.levels[ids] = np.clip(levels, 0, NUM_LEVELS - 1)

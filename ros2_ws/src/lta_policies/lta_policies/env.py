@@ -181,11 +181,14 @@ class LocomotionEnv:
         timeouts = self.episode_length_buf.numpy() >= self.max_episode_length
         fallen = self.truth.fallen
         done = timeouts | fallen
-        log = self._episode_log(done, fallen)
         done_ids = np.flatnonzero(done)
+        if len(done_ids) and self.curriculum is not None:
+            length = np.maximum(self.episode_length_buf.numpy()[done_ids], 1)
+            self.curriculum.update(done_ids, fallen[done_ids],
+                                   self.episode_sums["velocity_error"][done_ids] / length)
+        log = self._episode_log(done, fallen)
         if len(done_ids):
             if self.curriculum is not None:
-                self.curriculum.update(done_ids, fallen[done_ids])
                 log["/episode/terrain_level"] = float(self.curriculum.levels.mean())
             self._reset(done_ids)
             # The new episode's first observation: the estimator and the scheduler take the

@@ -8,19 +8,27 @@ import torch
 
 from lta_bgs.gaits import NUM_GAITS, STAND, TROT
 from lta_policies.commands import WIDE_COMMANDS, CommandConfig, RandomCommands
-from lta_policies.curriculum import NUM_LEVELS, TerrainCurriculum
+from lta_policies.curriculum import DEMOTE_ABOVE_ERROR, NUM_LEVELS, PROMOTE_BELOW_ERROR, TerrainCurriculum
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_sim.terrain import CURRICULUM_BAND_WIDTH, CURRICULUM_HALF_SIZE, curriculum_level_at
 
 
-def test_levels_rise_on_a_full_episode_fall_on_a_fall_and_stay_in_range():
+def test_levels_rise_on_a_tracked_episode_fall_on_a_fall_or_lost_commands():
     curriculum = TerrainCurriculum(6, np.random.default_rng(0), initial_max_level=0)
     assert (curriculum.levels == 0).all()
+    curriculum.levels[:] = 3
     ids = np.arange(6)
-    curriculum.update(ids, np.array([False, False, False, True, True, True]))
-    assert curriculum.levels.tolist() == [1, 1, 1, 0, 0, 0]          # no level below 0
+    fell = np.array([False, False, False, False, True, True])
+    error = np.array([0.1, PROMOTE_BELOW_ERROR + 0.01, DEMOTE_ABOVE_ERROR - 0.01, DEMOTE_ABOVE_ERROR + 0.01,
+                      0.1, 0.9])
+    curriculum.update(ids, fell, error)
+    # Tracked: up; survived but loosely: stays; survived far off its command: down; fell: down.
+    assert curriculum.levels.tolist() == [4, 3, 3, 2, 2, 2]
+    curriculum.levels[:] = 0
+    curriculum.update(ids, np.ones(6, dtype=bool), np.zeros(6))
+    assert curriculum.levels.tolist() == [0] * 6                     # no level below 0
     curriculum.levels[:] = NUM_LEVELS - 1
-    curriculum.update(np.array([0, 1]), np.array([True, False]))
+    curriculum.update(np.array([0, 1]), np.array([True, False]), np.array([0.1, 0.1]))
     assert curriculum.levels[0] == NUM_LEVELS - 2
     assert 0 <= curriculum.levels[1] < NUM_LEVELS                    # mastered: a random level
     with pytest.raises(ValueError, match="initial_max_level"):
@@ -30,7 +38,7 @@ def test_levels_rise_on_a_full_episode_fall_on_a_fall_and_stay_in_range():
 def test_mastering_the_top_level_sends_robots_across_all_levels():
     curriculum = TerrainCurriculum(4000, np.random.default_rng(1))
     curriculum.levels[:] = NUM_LEVELS - 1
-    curriculum.update(np.arange(4000), np.zeros(4000, dtype=bool))
+    curriculum.update(np.arange(4000), np.zeros(4000, dtype=bool), np.zeros(4000))
     counts = np.bincount(curriculum.levels, minlength=NUM_LEVELS)
     assert counts.min() > 0.6 * 4000 / NUM_LEVELS
 
@@ -53,7 +61,8 @@ def test_the_env_spawns_on_the_bands_and_logs_the_mean_level():
     for _ in range(env.max_episode_length):
         _, _, done, extras = env.step(torch.zeros(8, 12))
     assert done.all() and extras["time_outs"].all()
-    # Every robot ran its (short) episode out: one level up, spawned on the new band.
+    # Every robot stood its (short) episode out at a zero command, tracking it: one level up,
+    # spawned on the new band.
     np.testing.assert_array_equal(env.curriculum.levels, levels + 1)
     np.testing.assert_array_equal(curriculum_level_at(env.truth.base_position[:, 1]), env.curriculum.levels)
     assert extras["log"]["/episode/terrain_level"] == pytest.approx(env.curriculum.levels.mean())
