@@ -19,6 +19,7 @@ from lta_bgs.validation import gait_id_problem
 from lta_sim import constants, conversions
 from lta_sim.inputs import RejectLog, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_sim.tick_node import TickInputs
 
 RELIABLE = reliable_qos()
 
@@ -50,7 +51,6 @@ class GaitSchedulerNode(Node):
         # With a gait selector in the stack, tick t waits for its GaitCommand(t): in lockstep the
         # gait sequence then does not depend on which message arrives first.
         self.wait_for_gait = bool(self.declare_parameter("wait_for_gait_command", False).value)
-        self.ticks = conversions.TickJoin(("state", "gait"))
         if control_rate <= 0:
             raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         try:
@@ -60,11 +60,14 @@ class GaitSchedulerNode(Node):
         self.scheduler = GaitScheduler(1, 1.0 / control_rate, params)
         self.command = conversions.VelocityCommand()
         self.gait_request = STAND
-        self.gate = conversions.StampGate()
         self.reported: set[str] = set()  # problems already logged, so each is logged once per onset
         self.reject = RejectLog(self.get_logger().warning)
 
         self.pub = self.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
+        # A re-offered tick is answered again when its RobotState comes back.
+        self.ticks = TickInputs(self, self.reject, 1.0 / control_rate,
+                                ("state", "gait") if self.wait_for_gait else ("state",), replay_on="state",
+                                on_episode=self.new_episode)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
         self.create_subscription(GaitCommand, "/lta/gait_command", self.on_gait, RELIABLE)
@@ -72,6 +75,12 @@ class GaitSchedulerNode(Node):
     def on_cmd_vel(self, msg: Twist) -> None:
         if problem := self.command.on_twist(msg):
             self.reject("/cmd_vel", problem, "keeping the last command")
+
+    def new_episode(self) -> None:
+        """The bridge was reset: the schedule starts over, standing."""
+        self.scheduler.reset()
+        self.gait_request = STAND
+        self.reported = set()
 
     def on_gait(self, msg: GaitCommand) -> None:
         # A non-finite velocity command passes on: the core keeps the previous one and says so.
@@ -84,37 +93,21 @@ class GaitSchedulerNode(Node):
         elif problem := gait_id_problem(gait):
             self.reject("/lta/gait_command", problem, f"keeping {NAMES[self.gait_request]}")
             gait = self.gait_request
-        if self.wait_for_gait:  # the tick still completes, with the gait kept
-            self.join(msg.header.stamp, "gait", (gait, np.asarray(msg.velocity_command, dtype=float)))
-        else:
+        if not self.wait_for_gait:
             self.gait_request = gait
+        elif tick := self.ticks.receive("/lta/gait_command", "gait", msg,
+                                        (gait, np.asarray(msg.velocity_command, dtype=float))):
+            self.tick(tick["state"], *tick["gait"])  # the tick still completes, with the gait kept
 
     def on_state(self, msg: RobotState) -> None:
         # Bad numbers pass on: the core replaces them (``validation.check_state``) and says so.
-        if problem := stamp_problem(msg.header.stamp):
-            self.reject("/lta/robot_state", problem, "dropped")
-            return
-        if self.wait_for_gait:
-            self.join(msg.header.stamp, "state", msg)
-        else:
-            self.tick(msg)
+        if tick := self.ticks.receive("/lta/robot_state", "state", msg):
+            self.tick(tick["state"], *tick.get("gait", (self.gait_request, None)))
 
-    def join(self, stamp, part: str, msg) -> None:
-        if self.gate.seen(stamp):
-            if part == "state" and self.gate.answer is not None:
-                self.pub.publish(self.gate.answer)  # a re-offered tick: answer it again
-            return
-        tick = self.ticks.add(stamp, part, msg)
-        if tick is not None:
-            self.gait_request, v_cmd = tick["gait"]
-            self.tick(tick["state"], v_cmd)
-
-    def tick(self, msg: RobotState, v_cmd: np.ndarray | None = None) -> None:
-        """One scheduler tick; ``v_cmd`` is the selector's (joined mode), else the latest /cmd_vel."""
-        if not self.gate.fresh(msg.header.stamp):
-            if self.gate.answer is not None:
-                self.pub.publish(self.gate.answer)
-            return
+    def tick(self, msg: RobotState, gait: int, v_cmd: np.ndarray | None) -> None:
+        """One scheduler tick; ``gait`` and ``v_cmd`` are the selector's (joined mode), else the
+        latest gait request and None for the latest /cmd_vel."""
+        self.gait_request = gait
         out = self.scheduler.step(
             v_cmd=(self.command.current() if v_cmd is None else v_cmd)[None],
             gait_request=np.array([self.gait_request]),
@@ -123,8 +116,7 @@ class GaitSchedulerNode(Node):
             base_height=np.array([msg.base_height if math.isfinite(msg.base_height) else np.nan]),
         )
         self.report(out.diagnostics.messages())
-        self.gate.answer = reference_msg(out, msg.header.stamp)
-        self.pub.publish(self.gate.answer)
+        self.ticks.answer(reference_msg(out, msg.header.stamp))
 
     def report(self, problems: list[str]) -> None:
         for line in set(problems) - self.reported:

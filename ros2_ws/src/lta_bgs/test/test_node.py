@@ -8,11 +8,12 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import Twist  # noqa: E402
 from lta_msgs.msg import GaitCommand, GaitReference, RobotState  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from lta_bgs.gaits import DUTY, TROT  # noqa: E402
 from lta_bgs.node import RELIABLE, GaitSchedulerNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.testing import in_process, spin_for, spin_until, wire  # noqa: E402
+from lta_sim.testing import in_process, offer, spin_for, spin_until, wire  # noqa: E402
 
 
 def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected():
@@ -21,9 +22,9 @@ def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected():
 
 
 def check_node(executor, probe, bgs):
-    refs, pub_state, pub_gait, pub_cmd = wire(
+    refs, pub_state, pub_gait, pub_cmd, pub_clock = wire(
         executor, probe, RELIABLE, (GaitReference, "/lta/gait_reference"),
-        (RobotState, "/lta/robot_state"), (GaitCommand, "/lta/gait_command"), (Twist, "/cmd_vel"))
+        (RobotState, "/lta/robot_state"), (GaitCommand, "/lta/gait_command"), (Twist, "/cmd_vel"), (Clock, "/clock"))
     pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
     pub_gait.publish(GaitCommand(gait=TROT, source=GaitCommand.SOURCE_OVERRIDE))
     spin_until(executor, lambda: bgs.gait_request == TROT and bgs.command.latest[0] == 0.5)
@@ -31,6 +32,7 @@ def check_node(executor, probe, bgs):
     for k in range(ticks):
         state = RobotState(base_height=constants.NOMINAL_BASE_HEIGHT, valid=True)
         state.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
+        offer(executor, pub_clock, k, bgs)
         pub_state.publish(state)
         spin_until(executor, lambda: len(refs) > k)
     assert refs[-1].gait == TROT and not refs[-1].in_transition

@@ -4,6 +4,7 @@ raises, and every GaitReference it publishes is finite, with known gaits and com
 from __future__ import annotations
 
 from functools import partial
+from operator import attrgetter
 
 import numpy as np
 import pytest
@@ -12,12 +13,13 @@ rclpy = pytest.importorskip("rclpy")
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from lta_msgs.msg import GaitCommand, GaitReference  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from lta_bgs.gaits import NUM_GAITS, TROT  # noqa: E402
 from lta_bgs.node import GaitSchedulerNode  # noqa: E402
 from lta_bgs.scheduler import BGSParams  # noqa: E402
-from lta_sim.fuzzing import Captured, gait_commands, robot_states, twists  # noqa: E402
-from lta_sim.testing import in_process, standing_state  # noqa: E402
+from lta_sim.fuzzing import Captured, gait_commands, robot_states, stamps, twists  # noqa: E402
+from lta_sim.testing import clock, in_process, standing_state  # noqa: E402
 
 JOINED = partial(GaitSchedulerNode, cli_args=["--ros-args", "-p", "wait_for_gait_command:=true"])
 
@@ -42,12 +44,13 @@ def assert_reference_ok(msg: GaitReference) -> None:
 @settings(max_examples=150, deadline=None)
 @given(events=st.lists(st.one_of(
     st.tuples(st.just("on_state"), robot_states()), st.tuples(st.just("on_cmd_vel"), twists()),
-    st.tuples(st.just("on_gait"), gait_commands())), max_size=12))
+    st.tuples(st.just("on_gait"), gait_commands()),
+    st.tuples(st.just("ticks.on_clock"), st.builds(Clock, clock=stamps()))), max_size=12))
 def test_the_scheduler_survives_any_messages_and_publishes_only_valid_references(schedulers, events):
     for bgs in schedulers[:2]:
         bgs.pub.clear()
         for handler, msg in events:
-            getattr(bgs, handler)(msg)
+            attrgetter(handler)(bgs)(msg)
         for out in bgs.pub:
             assert_reference_ok(out)
 
@@ -59,6 +62,7 @@ def test_a_non_finite_state_and_command_still_complete_the_tick(schedulers):
     state.v_body = [float("nan"), 0.0, 0.0]
     gait = GaitCommand(gait=TROT, velocity_command=[float("inf"), 0.0, 0.0])
     gait.header.stamp = state.header.stamp
+    bgs.ticks.on_clock(clock(0))
     bgs.on_state(state)
     bgs.on_gait(gait)
     assert len(bgs.pub) == 1 and bgs.pub[0].target_gait == TROT

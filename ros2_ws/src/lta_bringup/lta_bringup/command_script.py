@@ -6,6 +6,9 @@ gait name or ``auto``. The format lives in ``lta_policies.commands``, which the 
 replays too. Every tick's command and gait go out ahead of time as lta_msgs/ScriptCommand
 (latched, stamped with their tick) to the gait selector, and the lockstep bridge waits for them,
 so a run is reproducible; /cmd_vel carries the current command for tools and recordings.
+The player alone decides whether the script drives (it pauses while another node publishes
+/cmd_vel) and announces it on /lta/command_mode; a reset of the bridge (its clock going back)
+plays the script again from its start.
 """
 
 from __future__ import annotations
@@ -16,12 +19,15 @@ from geometry_msgs.msg import Twist
 from lta_msgs.msg import GaitCommand, ScriptCommand
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 
 from lta_bgs.gaits import NAMES
 from lta_policies.commands import load_script, step_at
 from lta_sim import constants, conversions
 from lta_sim.inputs import RejectLog, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
+from lta_sim.tick_node import MODE_QOS, TOPIC_MODE
+from lta_sim.ticks import SCRIPT, CommandMode, TickClock
 
 DEMO = Path(__file__).parent / "data" / "demo.yaml"
 LOOKAHEAD_S = 1.0
@@ -41,11 +47,13 @@ class CommandScriptNode(Node):
         except ValueError as error:
             raise NodeConfigError(str(error)) from error
         self.gait: int | None = None
-        self.yielded = False
+        self.mode: str | None = None  # as last announced
+        self.clock = TickClock(int(round(self.control_dt * 1e9)))
         self.reject = RejectLog(self.get_logger().warning)
         self.pub_cmd = self.create_publisher(Twist, "/cmd_vel", RELIABLE)
         self.pub_script = self.create_publisher(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT,
                                                 latched_qos(conversions.VelocityCommand.QOS_DEPTH))
+        self.pub_mode = self.create_publisher(String, TOPIC_MODE, MODE_QOS)
         self.next_tick = 0  # index of the first tick no stamped command has gone out for
         self.create_subscription(Clock, "/clock", self.on_clock, RELIABLE)
         self.get_logger().info(f"playing {path} ({self.steps[-1].t:g} s)")
@@ -54,20 +62,28 @@ class CommandScriptNode(Node):
         if problem := stamp_problem(msg.clock):
             self.reject("/clock", problem, "dropped")
             return
-        others = self.count_publishers("/cmd_vel") > 1
-        if others != self.yielded:
-            self.yielded = others
-            self.get_logger().info("another node publishes /cmd_vel: following it, script paused" if others
-                                   else "no other /cmd_vel publisher: script resumed")
-        if others:
+        if self.clock.on_clock(conversions.nanoseconds(msg.clock)):
+            self.get_logger().info("the bridge was reset: playing the script from its start")
+            self.next_tick, self.gait = 0, None
+        # count_publishers counts this node's own /cmd_vel publisher too.
+        mode = CommandMode.decide(self.count_publishers("/cmd_vel") - 1)
+        if mode != self.mode:
+            if self.mode is not None:
+                self.get_logger().info("script resumed: no other /cmd_vel publisher" if mode == SCRIPT
+                                       else "another node publishes /cmd_vel: following it, script paused")
+            self.mode = mode
+            self.pub_mode.publish(String(data=mode))
+        if mode != SCRIPT:
             return
         t = conversions.seconds(msg.clock)
         step = step_at(self.steps, t)
         self.pub_cmd.publish(conversions.twist_msg(step.vx, step.vy, step.wz))
         # The script is known in advance: send each tick's command once, LOOKAHEAD_S ahead, so a
         # busy machine cannot make a node meet a tick before its command (see VelocityCommand).
+        # Ticks already past (the script was paused for teleop) are never asked for again.
+        first = max(self.next_tick, int(round(t / self.control_dt)))
         last = int(round((t + LOOKAHEAD_S) / self.control_dt))
-        for k in range(self.next_tick, last + 1):
+        for k in range(first, last + 1):
             tick = k * self.control_dt
             step_k = step_at(self.steps, tick)
             command = ScriptCommand(velocity_command=[step_k.vx, step_k.vy, step_k.wz], gait=step_k.gait)

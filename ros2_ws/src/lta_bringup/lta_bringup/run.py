@@ -190,9 +190,10 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
     if name == "bgs":
         return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names}
     if name == "selector":
-        return {"selector": args.selector, "wait_for_command_script": "script" in names}
+        return {"selector": args.selector, "control_rate": args.control_rate,
+                "wait_for_command_script": "script" in names}
     if name == "policy":
-        return {"policy": str(args.policy)} if args.policy else {}
+        return {"control_rate": args.control_rate, **({"policy": str(args.policy)} if args.policy else {})}
     if name == "script":
         return {"control_rate": args.control_rate, **({"script": str(args.script)} if args.script else {})}
     if name == "recorder":

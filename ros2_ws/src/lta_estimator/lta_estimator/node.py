@@ -15,6 +15,7 @@ from lta_estimator.estimator import EstimatedState, StateEstimator
 from lta_sim import constants, conversions
 from lta_sim.inputs import Problem, RejectLog, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_sim.tick_node import TickInputs
 
 RELIABLE = reliable_qos()
 
@@ -58,30 +59,35 @@ class EstimatorNode(Node):
             raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         self.core = StateEstimator(1, dt=1.0 / control_rate)
         self.prior: np.ndarray | None = None
-        self.gate = conversions.StampGate()
         self.was_valid = False
         self.reject = RejectLog(self.get_logger().warning)
 
         self.pub = self.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
+        self.ticks = TickInputs(self, self.reject, 1.0 / control_rate, ("sensor",),
+                                on_episode=self.new_episode)
         self.create_subscription(SensorState, "/lta/sensor_state", self.on_sensor, RELIABLE)
         if self.use_prior:
             self.create_subscription(GaitReference, "/lta/gait_reference", self.on_reference, RELIABLE)
 
+    def new_episode(self) -> None:
+        """The bridge was reset: the robot re-spawned, so the filters start over."""
+        self.core.reset()
+        self.prior = None
+
     def on_reference(self, msg: GaitReference) -> None:
-        # The estimator reads only the contacts (booleans) and the stamp.
+        # The estimator reads only the contacts (booleans) and the stamp, which must be a tick
+        # the bridge offered: a reference from the future or the last episode is no prior.
         if problem := stamp_problem(msg.header.stamp):
             self.reject("/lta/gait_reference", problem, "keeping the last contact prior")
+            return
+        if cause := self.ticks.core.clock.window_problem(conversions.nanoseconds(msg.header.stamp)):
+            self.reject("/lta/gait_reference", Problem(cause), "keeping the last contact prior")
             return
         self.prior = np.asarray(msg.contact_ref, dtype=float)[None]
 
     def on_sensor(self, msg: SensorState) -> None:
         # Only the stamp is checked here: the core cleans bad values and names them (a reset).
-        if problem := stamp_problem(msg.header.stamp):
-            self.reject("/lta/sensor_state", problem, "dropped")
-            return
-        if not self.gate.fresh(msg.header.stamp):
-            if self.gate.answer is not None:
-                self.pub.publish(self.gate.answer)
+        if self.ticks.receive("/lta/sensor_state", "sensor", msg) is None:
             return
         state, diagnostics = self.core.update(conversions.sensor_data(msg), contact_prior=self.prior)
         for reason in diagnostics.reasons:
@@ -90,8 +96,7 @@ class EstimatorNode(Node):
         if valid != self.was_valid:
             self.get_logger().info("estimate valid" if valid else "estimate invalid while the filter converges")
             self.was_valid = valid
-        self.gate.answer = robot_state_msg(state, msg.header.stamp)
-        self.pub.publish(self.gate.answer)
+        self.ticks.answer(robot_state_msg(state, msg.header.stamp))
 
 
 def main(args: list[str] | None = None) -> int:

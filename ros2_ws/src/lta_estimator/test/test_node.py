@@ -9,10 +9,11 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 from lta_msgs.msg import RobotState, SensorState  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from lta_estimator.node import RELIABLE, EstimatorNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.testing import in_process, spin_until, wire  # noqa: E402
+from lta_sim.testing import in_process, offer, spin_until, wire  # noqa: E402
 
 
 def standing_sensor(k: int) -> SensorState:
@@ -25,10 +26,11 @@ def standing_sensor(k: int) -> SensorState:
 
 
 def test_standing_estimate_becomes_valid_and_nan_input_is_contained():
-    with in_process(EstimatorNode) as (executor, probe, _):
-        states, pub = wire(executor, probe, RELIABLE, (RobotState, "/lta/robot_state"),
-                           (SensorState, "/lta/sensor_state"))
+    with in_process(EstimatorNode) as (executor, probe, node):
+        states, pub, pub_clock = wire(executor, probe, RELIABLE, (RobotState, "/lta/robot_state"),
+                                      (SensorState, "/lta/sensor_state"), (Clock, "/clock"))
         for k in range(150):
+            offer(executor, pub_clock, k, node)
             pub.publish(standing_sensor(k))
             spin_until(executor, lambda: len(states) > k)
         last = states[-1]
@@ -41,6 +43,7 @@ def test_standing_estimate_becomes_valid_and_nan_input_is_contained():
 
         bad = standing_sensor(150)
         bad.gyro = np.array([math.nan, 0.0, 0.0])
+        offer(executor, pub_clock, 150, node)
         pub.publish(bad)
         spin_until(executor, lambda: len(states) > 150)
         fields = [states[-1].gravity_body, states[-1].v_body, [states[-1].base_height], states[-1].q]

@@ -4,6 +4,7 @@ raises, and every RobotState it publishes is finite."""
 from __future__ import annotations
 
 from functools import partial
+from operator import attrgetter
 
 import numpy as np
 import pytest
@@ -11,9 +12,10 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from lta_estimator.node import EstimatorNode  # noqa: E402
-from lta_sim.fuzzing import Captured, gait_references, sensor_states  # noqa: E402
+from lta_sim.fuzzing import Captured, gait_references, sensor_states, stamps  # noqa: E402
 from lta_sim.inputs import robot_state_problem, stamp_problem  # noqa: E402
 from lta_sim.testing import in_process  # noqa: E402
 
@@ -28,12 +30,12 @@ def estimator():
 
 @settings(max_examples=150, deadline=None)
 @given(events=st.lists(st.one_of(
-    st.tuples(st.just("on_sensor"), sensor_states()), st.tuples(st.just("on_reference"), gait_references())),
-    max_size=12))
+    st.tuples(st.just("on_sensor"), sensor_states()), st.tuples(st.just("on_reference"), gait_references()),
+    st.tuples(st.just("ticks.on_clock"), st.builds(Clock, clock=stamps()))), max_size=12))
 def test_the_estimator_survives_any_messages_and_publishes_only_finite_states(estimator, events):
     estimator.pub.clear()
     for handler, msg in events:
-        getattr(estimator, handler)(msg)
+        attrgetter(handler)(estimator)(msg)
     for out in estimator.pub:
         assert robot_state_problem(out) is None and stamp_problem(out.header.stamp) is None
     sensors = [msg for handler, msg in events if handler == "on_sensor"]

@@ -20,9 +20,10 @@ from rclpy.node import Node
 from lta_bgs.gaits import NAMES, STAND, parse_gait
 from lta_bgs.validation import gait_id_problem
 from lta_policies.commands import RUN_FROUDE, froude_gait, is_still
-from lta_sim import conversions
+from lta_sim import constants, conversions
 from lta_sim.inputs import RejectLog, non_finite_problem, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
+from lta_sim.tick_node import ModeFollower, TickInputs
 
 RELIABLE = reliable_qos()
 
@@ -32,9 +33,12 @@ class GaitSelectorNode(Node):
         super().__init__("lta_gait_selector", **node_options)
         selector = self.declare_parameter("selector", "froude").value
         self.run_froude = float(self.declare_parameter("run_froude", RUN_FROUDE).value)
+        control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
         # With a command script in the stack, tick t waits for the script's command for t (sent
-        # ahead), unless another node publishes /cmd_vel: then its latest Twist drives the robot.
-        self.wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
+        # ahead), unless the player says teleop drives: then the latest Twist drives the robot.
+        wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
+        if control_rate <= 0:
+            raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         self.held: RobotState | None = None
         self.reported_timeout = False
         self.fixed: int | None = None
@@ -51,10 +55,12 @@ class GaitSelectorNode(Node):
         self.selector = selector
         self.command = conversions.VelocityCommand()
         self.override: int | None = None
-        self.gate = conversions.StampGate()
         self.last: int | None = None
         self.reject = RejectLog(self.get_logger().warning)
         self.pub = self.create_publisher(GaitCommand, "/lta/gait_command", RELIABLE)
+        self.ticks = TickInputs(self, self.reject, 1.0 / control_rate, ("state",),
+                                on_episode=self.new_episode)
+        self.command_mode = ModeFollower(self, self.reject, wait_for_script, on_change=self.release_held)
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
         self.create_subscription(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT,
@@ -81,8 +87,17 @@ class GaitSelectorNode(Node):
             gait = GaitCommand.AUTO
         self.command.on_script(msg.header.stamp, v_cmd, gait)
         if self.held is not None and self.command.has_script(self.held.header.stamp):
-            held, self.held = self.held, None
+            self.release_held()
+
+    def release_held(self) -> None:
+        """Answer the tick held for the script's command (it came, or teleop took over)."""
+        held, self.held = self.held, None
+        if held is not None:
             self.on_state(held)
+
+    def new_episode(self) -> None:
+        """The bridge was reset: a held tick belongs to the last episode (the override stays)."""
+        self.held = self.last = None
 
     def on_override(self, msg: GaitCommand) -> None:
         if problem := gait_id_problem(msg.gait, (GaitCommand.AUTO,)):
@@ -107,30 +122,24 @@ class GaitSelectorNode(Node):
     def on_state(self, msg: RobotState) -> None:
         # The selector reads only the stamp of the state: its other fields are the scheduler's
         # and π_L's to check.
-        if problem := stamp_problem(msg.header.stamp):
-            self.reject("/lta/robot_state", problem, "dropped")
+        if self.ticks.receive("/lta/robot_state", "state", msg) is None:
             return
-        if (self.wait_for_script and not self.command.has_script(msg.header.stamp)
-                and self.count_publishers("/cmd_vel") <= 1):
+        if self.command_mode.scripted and not self.command.has_script(msg.header.stamp):
             self.held = msg  # answered when the script's command for this tick arrives
-            return
-        if not self.gate.fresh(msg.header.stamp):
-            if self.gate.answer is not None:
-                self.pub.publish(self.gate.answer)
             return
         timed_out = self.command.twist_timed_out()
         if timed_out and not self.reported_timeout:
             self.get_logger().warning(f"no /cmd_vel for {self.command.TWIST_TIMEOUT_S:g} s: commanding zero velocity")
         self.reported_timeout = timed_out
-        v_cmd, scripted = self.command.at(msg.header.stamp)
+        v_cmd, scripted = self.command.at(msg.header.stamp, self.command_mode.scripted)
         gait, source = self.choose(v_cmd, scripted)
         if gait != self.last:
             self.get_logger().info(f"gait: {NAMES[gait]}")
             self.last = gait
         command = GaitCommand(gait=gait, source=source, velocity_command=v_cmd.astype(float))
         command.header.stamp = msg.header.stamp
-        self.gate.answer = command
-        self.pub.publish(command)
+        self.command.forget_before(msg.header.stamp)
+        self.ticks.answer(command)
 
 
 def main(args: list[str] | None = None) -> int:

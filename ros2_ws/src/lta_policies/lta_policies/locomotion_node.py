@@ -23,8 +23,9 @@ from lta_bgs.validation import gait_reference_problem
 from lta_policies.observation import joint_targets, locomotion_observation, non_finite_terms
 from lta_policies.policy_file import DEFAULT_VARIANT, load_policy
 from lta_sim import constants, conversions
-from lta_sim.inputs import Problem, RejectLog, robot_state_problem, stamp_problem
+from lta_sim.inputs import Problem, RejectLog, robot_state_problem
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_sim.tick_node import TickInputs
 
 RELIABLE = reliable_qos()
 
@@ -34,6 +35,9 @@ class LocomotionPolicyNode(Node):
         super().__init__("lta_locomotion_policy", **node_options)
         path = Path(self.declare_parameter("policy", str(SHIPPED_LOCOMOTION_POLICY)).value)
         self.variant = self.declare_parameter("variant", DEFAULT_VARIANT).value
+        control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
+        if control_rate <= 0:
+            raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         # One thread: a 69-input MLP gains nothing from more, and idle OpenMP workers spin.
         torch.set_num_threads(1)
         try:
@@ -41,37 +45,26 @@ class LocomotionPolicyNode(Node):
         except ValueError as error:
             raise NodeConfigError(str(error)) from error
         self.reject = RejectLog(self.get_logger().warning)
-        self.ticks = conversions.TickJoin(("state", "reference"))
-        self.gate = conversions.StampGate()
         self.pub = self.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+        # A re-offered tick is answered again when its GaitReference, the later of the two, comes back.
+        self.ticks = TickInputs(self, self.reject, 1.0 / control_rate,
+                                ("state", "reference"), replay_on="reference")
         self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
         self.create_subscription(GaitReference, "/lta/gait_reference", self.on_reference, RELIABLE)
         self.get_logger().info(f"π_L ({self.variant}) from {path}")
 
     def on_state(self, msg: RobotState) -> None:
-        if problem := stamp_problem(msg.header.stamp):
-            self.reject("/lta/robot_state", problem, "dropped")
-        else:
-            self.join(msg.header.stamp, state=msg)
+        self.act_when_complete(self.ticks.receive("/lta/robot_state", "state", msg))
 
     def on_reference(self, msg: GaitReference) -> None:
-        if problem := stamp_problem(msg.header.stamp):
-            self.reject("/lta/gait_reference", problem, "dropped")
-        else:
-            self.join(msg.header.stamp, reference=msg)
+        self.act_when_complete(self.ticks.receive("/lta/gait_reference", "reference", msg))
 
-    def join(self, stamp, state: RobotState | None = None, reference: GaitReference | None = None) -> None:
-        """Act once both messages of a tick are here; answer a re-offered tick again."""
-        if self.gate.seen(stamp):
-            if self.gate.answer is not None and reference is not None:
-                self.pub.publish(self.gate.answer)
-            return
-        tick = self.ticks.add(stamp, "state" if state is not None else "reference", state or reference)
-        if tick is None:
-            return
-        self.gate.fresh(stamp)
-        self.gate.answer = self.act(tick["state"], tick["reference"], conversions.seconds(stamp))
-        self.pub.publish(self.gate.answer)
+    def act_when_complete(self, tick: dict | None) -> None:
+        if tick is not None:
+            stamp = tick["state"].header.stamp
+            command = self.act(tick["state"], tick["reference"], conversions.seconds(stamp))
+            command.header.stamp = stamp  # exactly the tick's, which seconds -> stamp might round
+            self.ticks.answer(command)
 
     def act(self, state: RobotState, ref: GaitReference, t: float) -> JointCommand:
         """π_L's command for the tick; damping when an input or the action is unusable (the tick

@@ -8,6 +8,7 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import Twist  # noqa: E402
 from lta_msgs.msg import GaitCommand, GaitReference, JointCommand, RobotState  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from lta_bgs.gaits import BOUND, RUN, STAND, TROT  # noqa: E402
 from lta_policies.commands import froude_gait  # noqa: E402
@@ -15,7 +16,7 @@ from lta_policies.gait_selector_node import GaitSelectorNode  # noqa: E402
 from lta_policies.locomotion_node import RELIABLE, LocomotionPolicyNode  # noqa: E402
 from lta_sim import constants, conversions  # noqa: E402
 from lta_sim.node_runtime import NodeConfigError  # noqa: E402
-from lta_sim.testing import in_process, spin_for, spin_until, standing_state, wire  # noqa: E402
+from lta_sim.testing import in_process, offer, spin_for, spin_until, standing_state, wire  # noqa: E402
 
 
 def test_froude_rule_stands_trots_and_runs():
@@ -27,9 +28,9 @@ def test_froude_rule_stands_trots_and_runs():
 
 def test_override_wins_and_auto_releases_it():
     with in_process(GaitSelectorNode) as (executor, probe, selector):
-        got, pub_state, pub_override, pub_cmd = wire(
+        got, pub_state, pub_override, pub_cmd, pub_clock = wire(
             executor, probe, RELIABLE, (GaitCommand, "/lta/gait_command"), (RobotState, "/lta/robot_state"),
-            (GaitCommand, "/lta/gait_override"), (Twist, "/cmd_vel"))
+            (GaitCommand, "/lta/gait_override"), (Twist, "/cmd_vel"), (Clock, "/clock"))
         pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
         spin_until(executor, lambda: selector.command.latest[0] == 0.5)
         for k, override in enumerate([None, BOUND, None, GaitCommand.AUTO]):
@@ -37,6 +38,7 @@ def test_override_wins_and_auto_releases_it():
                 pub_override.publish(GaitCommand(gait=override))
                 held = None if override == GaitCommand.AUTO else override
                 spin_until(executor, lambda: selector.override == held)
+            offer(executor, pub_clock, k, selector)
             pub_state.publish(standing_state(k))
             spin_until(executor, lambda: len(got) > k)
         assert [g.gait for g in got] == [TROT, BOUND, BOUND, TROT]
@@ -54,9 +56,11 @@ def test_learned_selector_refuses_without_a_checkpoint():
 
 def test_policy_answers_each_tick_once_both_inputs_arrived_in_either_order():
     with in_process(LocomotionPolicyNode) as (executor, probe, policy):
-        commands, pub_state, pub_ref = wire(executor, probe, RELIABLE, (JointCommand, "/lta/joint_command"),
-                                            (RobotState, "/lta/robot_state"), (GaitReference, "/lta/gait_reference"))
+        commands, pub_state, pub_ref, pub_clock = wire(
+            executor, probe, RELIABLE, (JointCommand, "/lta/joint_command"), (RobotState, "/lta/robot_state"),
+            (GaitReference, "/lta/gait_reference"), (Clock, "/clock"))
         for k in range(4):
+            offer(executor, pub_clock, k, policy)
             ref = GaitReference(contact_ref=[True] * 4)
             ref.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
             first, second = ((pub_state, standing_state(k)), (pub_ref, ref)) if k % 2 else ((pub_ref, ref), (pub_state, standing_state(k)))
@@ -78,19 +82,21 @@ def test_selector_rejects_bad_commands_and_times_out_to_zero(monkeypatch):
 
     monkeypatch.setattr(VelocityCommand, "TWIST_TIMEOUT_S", 0.2)
     with in_process(GaitSelectorNode) as (executor, probe, selector):
-        got, pub_state, pub_cmd, pub_override = wire(
+        got, pub_state, pub_cmd, pub_override, pub_clock = wire(
             executor, probe, RELIABLE, (GaitCommand, "/lta/gait_command"), (RobotState, "/lta/robot_state"),
-            (Twist, "/cmd_vel"), (GaitCommand, "/lta/gait_override"))
+            (Twist, "/cmd_vel"), (GaitCommand, "/lta/gait_override"), (Clock, "/clock"))
         pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
         pub_cmd.publish(conversions.twist_msg(float("nan"), 0.0, 0.0))  # rejected: 0.5 holds
         pub_override.publish(GaitCommand(gait=42))  # rejected: no override
         spin_until(executor, lambda: selector.command.latest[0] == 0.5)
+        offer(executor, pub_clock, 0, selector)
         pub_state.publish(standing_state(0))
         spin_until(executor, lambda: len(got) > 0)
         assert got[0].gait == TROT and list(got[0].velocity_command) == [0.5, 0.0, 0.0]
         import time
 
         time.sleep(0.3)                            # no /cmd_vel for longer than the timeout
+        offer(executor, pub_clock, 1, selector)
         pub_state.publish(standing_state(1))
         spin_until(executor, lambda: len(got) > 1)
         assert got[1].gait == STAND and list(got[1].velocity_command) == [0.0, 0.0, 0.0]

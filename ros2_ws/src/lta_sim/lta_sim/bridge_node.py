@@ -31,6 +31,7 @@ from lta_sim.backend import MujocoBackend
 from lta_sim.inputs import RejectLog, joint_command_problem, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, display_problem, latched_qos, reliable_qos, run_node
 from lta_sim.terrain import TERRAINS
+from lta_sim.tick_node import ModeFollower
 
 MODES = ("lockstep", "realtime")
 RELIABLE = reliable_qos()
@@ -54,7 +55,7 @@ class BridgeNode(Node):
         # With a command script in the stack, lockstep advances only once the script has announced
         # the next tick's command (lta_sim.conversions.VelocityCommand): a run is then reproducible
         # however late the script player starts or however busy the machine is.
-        self.wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
+        wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
         self.announced_until = -1.0
 
         if self.terrain not in TERRAINS:
@@ -102,7 +103,9 @@ class BridgeNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE)
         self.create_subscription(JointCommand, "/lta/joint_command", self.on_command, RELIABLE)
         self.create_service(Trigger, "/lta/sim/reset", self.on_reset)
-        if self.wait_for_script:
+        # Whether the script drives is the player's to say (it pauses for teleop).
+        self.command_mode = ModeFollower(self, self.reject, wait_for_script, on_change=self.advance_if_fast)
+        if wait_for_script:
             self.create_subscription(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT, self.on_announced,
                                      latched_qos(conversions.VelocityCommand.QOS_DEPTH))
 
@@ -152,13 +155,16 @@ class BridgeNode(Node):
             self.reject(conversions.VelocityCommand.TOPIC_SCRIPT, problem, "dropped")
             return
         self.announced_until = max(self.announced_until, conversions.seconds(msg.header.stamp))
+        self.advance_if_fast()
+
+    def advance_if_fast(self) -> None:
+        """Without a speed cap, step as soon as what lockstep waits for is in."""
         if self.pending is not None and self.speed == 0:
             self.advance_pending()
 
     def script_ready(self) -> bool:
         """The next tick's scripted command is out, or no script drives the robot now."""
-        return (not self.wait_for_script or self.count_publishers("/cmd_vel") > 1
-                or self.announced_until >= self.sim_time + 0.5 * self.control_dt)
+        return not self.command_mode.scripted or self.announced_until >= self.sim_time + 0.5 * self.control_dt
 
     def advance_pending(self) -> None:
         if self.pending is not None and self.script_ready():
@@ -169,6 +175,10 @@ class BridgeNode(Node):
         self.sensor, self.truth = self.backend.reset(seed=self.seed + self.episode, terrain=self.terrain)
         self.command = self.pending = None
         self.fallen = False
+        # Time starts again at 0, a new episode for every node (docs/tick_protocol.md): the
+        # script announces its ticks afresh, and old ticks' offer times would match new ticks.
+        self.announced_until = -1.0
+        self.offered_wall.clear()
         self.status_from = (self.sim_time, self.truth.base_position[0, :2].copy(), 0.0)
         self.publish()
         response.success, response.message = True, f"re-spawned (episode {self.episode})"

@@ -119,61 +119,14 @@ def joint_command_msg(position: np.ndarray, kp: float, kd: float, t: float) -> J
     return msg
 
 
-class StampGate:
-    """Passes each stamp once, in order, and remembers what the node answered to it.
-
-    The lockstep bridge re-offers a tick nobody answered (a message lost to DDS discovery, say).
-    A node that sees a stamp again must not advance its filter or clock a second time, but must
-    answer again, or the chain downstream would wait forever: ``answer`` is its last output.
-    """
-
-    def __init__(self) -> None:
-        self.last: float | None = None
-        self.answer = None
-
-    def seen(self, stamp_msg: Time) -> bool:
-        """This tick, or a later one, has already been handled."""
-        return self.last is not None and seconds(stamp_msg) <= self.last
-
-    def fresh(self, stamp_msg: Time) -> bool:
-        """True, and the tick is marked handled, unless it was ``seen`` before."""
-        if self.seen(stamp_msg):
-            return False
-        self.last = seconds(stamp_msg)
-        return True
-
-
-class TickJoin:
-    """Collects the messages of one tick that reach a node by different paths, in any order.
-
-    ``add`` returns {part: message} once every named part of that tick's stamp is in, and forgets
-    older ticks; until then it returns None.
-    """
-
-    def __init__(self, parts: tuple[str, ...], keep: int = 20) -> None:
-        self.parts, self.keep = parts, keep
-        self.pending: dict[int, dict[str, object]] = {}
-
-    def add(self, stamp_msg: Time, part: str, msg) -> dict[str, object] | None:
-        key = nanoseconds(stamp_msg)
-        tick = self.pending.setdefault(key, {})
-        tick[part] = msg
-        if len(tick) < len(self.parts):
-            if len(self.pending) > self.keep:
-                self.pending.pop(min(self.pending))
-            return None
-        for old in [k for k in self.pending if k <= key]:
-            del self.pending[old]
-        return tick
-
-
 class VelocityCommand:
     """The velocity command [v_x, v_y, ω_z] (and scripted gait) in force at a tick.
 
     Tools publish plain Twist on /cmd_vel. The command-script player also sends every tick's
-    command ahead of time as an ``lta_msgs/ScriptCommand`` stamped with its tick, latched; a tick
-    that has one uses it, so in lockstep the command at each tick does not depend on message
-    order or machine load. Otherwise the latest Twist holds.
+    command ahead of time as an ``lta_msgs/ScriptCommand`` stamped with its tick, latched; while
+    the script drives (``lta_sim.ticks.CommandMode``) a tick that has one uses it, so in lockstep
+    the command at each tick does not depend on message order or machine load. Otherwise the
+    latest Twist holds.
     """
 
     TOPIC_SCRIPT = "/lta/script_command"
@@ -206,14 +159,24 @@ class VelocityCommand:
         """The command and gait of a ScriptCommand, as its node checked them, for its tick."""
         self.scripted[nanoseconds(stamp_msg)] = (v_cmd, gait)
         if len(self.scripted) > self.keep:
-            self.scripted.pop(min(self.scripted))
+            # Only ticks of an earlier episode pile up, and they lie ahead of the new ones.
+            self.scripted.pop(max(self.scripted))
+
+    def forget_before(self, stamp_msg: Time) -> None:
+        """Drop the scripted ticks before ``stamp_msg``, once it is answered: none is needed again
+        (after a reset the player announces the new episode's ticks afresh)."""
+        t = nanoseconds(stamp_msg)
+        for old in [k for k in self.scripted if k < t]:
+            del self.scripted[old]
 
     def has_script(self, stamp_msg: Time) -> bool:
         return nanoseconds(stamp_msg) in self.scripted
 
-    def at(self, stamp_msg: Time) -> tuple[np.ndarray, int]:
-        """(v_cmd, scripted gait or NO_GAIT) for the tick ``stamp_msg``; zero after a Twist timeout."""
-        return self.scripted.get(nanoseconds(stamp_msg), (self.current(), self.NO_GAIT))
+    def at(self, stamp_msg: Time, scripted: bool = True) -> tuple[np.ndarray, int]:
+        """(v_cmd, scripted gait or NO_GAIT) for the tick ``stamp_msg``, from the script when
+        ``scripted`` and it has the tick, else the latest Twist (zero after a Twist timeout)."""
+        fallback = (self.current(), self.NO_GAIT)
+        return self.scripted.get(nanoseconds(stamp_msg), fallback) if scripted else fallback
 
     def current(self) -> np.ndarray:
         """The latest Twist's command, or zero once it has timed out."""

@@ -100,8 +100,9 @@ class RejectLog:
         self.last: dict[tuple[str, str], float] = {}
         self.suppressed: dict[tuple[str, str], int] = {}
 
-    def __call__(self, topic: str, problem: Problem, action: str) -> None:
-        """Report that a message on ``topic`` had ``problem`` and what the node did instead."""
+    def __call__(self, topic: str, problem: Problem, action: str, source: Callable[[], str] | None = None) -> None:
+        """Report that a message on ``topic`` had ``problem`` and what the node did instead;
+        ``source()`` (a graph query, so only called for a line that is logged) names its sender."""
         key = (topic, problem.cause)
         now = self.clock()
         if now - self.last.get(key, -math.inf) < self.period_s:
@@ -110,4 +111,5 @@ class RejectLog:
         self.last[key] = now
         repeats = self.suppressed.pop(key, 0)
         more = f" [{repeats} more since the last report]" if repeats else ""
-        self.warn(f"rejected {topic}: {problem}; {action}{more}")
+        sender = f" ({source()})" if source else ""
+        self.warn(f"rejected {topic}{sender}: {problem}; {action}{more}")

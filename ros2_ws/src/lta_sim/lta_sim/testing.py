@@ -23,6 +23,25 @@ def standing_state(k: int):
     return msg
 
 
+def clock(k: int):
+    """The bridge's /clock offering tick k: every tick-driven node takes only that tick, or the
+    one after it (``lta_sim.ticks``)."""
+    from rosgraph_msgs.msg import Clock
+
+    from lta_sim import constants, conversions
+
+    return Clock(clock=conversions.stamp(k * constants.CONTROL_DT))
+
+
+def offer(executor, clock_publisher, k: int, *nodes) -> None:
+    """Publish /clock at tick k and spin until each of ``nodes`` has heard it."""
+    from lta_sim import conversions
+
+    msg = clock(k)
+    clock_publisher.publish(msg)
+    spin_until(executor, lambda: all(n.ticks.core.clock.offered == conversions.nanoseconds(msg.clock) for n in nodes))
+
+
 def wait_until(predicate: Callable[[], object], timeout: float = 10.0, period: float = 0.01) -> bool:
     """Poll ``predicate()`` every ``period`` s until it is true (True) or ``timeout`` s pass
     (False): for what another process does, where no executor is spun."""

@@ -69,6 +69,20 @@ def test_reject_log_writes_one_line_per_cause_and_period_and_counts_the_rest():
                      "rejected /a: NaN or inf (y); dropped [4 more since the last report]"]
 
 
+def test_the_sender_is_named_and_looked_up_only_for_a_line_that_is_logged():
+    lines, lookups = [], []
+
+    def sender() -> str:
+        lookups.append(1)
+        return "published by /rogue"
+
+    log = RejectLog(lines.append, period_s=1.0, clock=lambda: 0.0)
+    for _ in range(3):
+        log("/a", Problem("ahead of the bridge's clock", "stamp 1e6 s"), "dropped", source=sender)
+    assert lines == ["rejected /a (published by /rogue): ahead of the bridge's clock (stamp 1e6 s); dropped"]
+    assert len(lookups) == 1
+
+
 @pytest.fixture(scope="module")
 def bridge():
     from lta_sim.bridge_node import BridgeNode
