@@ -3,9 +3,12 @@
     python -m lta_bringup.bag info FILE
     python -m lta_bringup.bag echo FILE --topic T [--limit N]
     python -m lta_bringup.bag viz FILE -o OUT [--robot-description primitives|package]
+    python -m lta_bringup.bag recover FILE -o OUT
 
 All read files that a crash left without a summary: the complete chunks are streamed and the
-truncated tail is reported, not fatal. ``viz`` writes a copy for Foxglove: the robot model,
+truncated tail is reported, not fatal. ``recover`` writes such a file's complete messages to a
+finished MCAP (summary, indexes, statistics) that every reader opens (rosbags refuses a file
+without its end: "File end magic is invalid"). ``viz`` writes a copy for Foxglove: the robot model,
 /tf, /tf_static and markers added, played in simulated time (docs/foxglove/README.md).
 """
 
@@ -20,7 +23,9 @@ from pathlib import Path
 
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
+from mcap.records import Header
 from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
 
 
 @dataclass
@@ -52,6 +57,7 @@ class RecordStream:
     def __init__(self, path: Path) -> None:
         self.path = path
         self.truncated: str | None = None
+        self.profile = ""  # the header's, once read
 
     def messages(self) -> Iterator[tuple[Schema | None, Channel, Message]]:
         schemas: dict[int, Schema] = {}
@@ -59,7 +65,9 @@ class RecordStream:
         with open(self.path, "rb") as stream:
             try:
                 for record in StreamReader(stream, validate_crcs=True).records:
-                    if isinstance(record, Schema):
+                    if isinstance(record, Header):
+                        self.profile = record.profile
+                    elif isinstance(record, Schema):
                         schemas[record.id] = record
                     elif isinstance(record, Channel):
                         channels[record.id] = record
@@ -98,6 +106,37 @@ def read_contents(path: Path) -> BagContents:
         stats.last_ns = message.log_time if stats.last_ns is None else max(stats.last_ns, message.log_time)
     contents.truncated = stream.truncated
     return contents
+
+
+def recover(source: Path, target: Path) -> tuple[int, str | None]:
+    """Copy every complete message of ``source`` (log and publish times, sequence numbers, its
+    schemas and channels, the header's profile) to a finished MCAP ``target``. Returns the number
+    of messages and why ``source`` ended early (None: it was complete). Channels that carry no
+    message are not copied."""
+    stream = RecordStream(source)
+    schema_ids: dict[int, int] = {}
+    channel_ids: dict[int, int] = {}
+    count = 0
+    with open(target, "wb") as out:
+        writer = None
+        for schema, channel, message in stream.messages():
+            if writer is None:  # the header (profile) is the file's first record
+                writer = Writer(out, compression=CompressionType.ZSTD)
+                writer.start(profile=stream.profile, library="lta_bringup.bag recover")
+            if schema is not None and schema.id not in schema_ids:
+                schema_ids[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+            if channel.id not in channel_ids:
+                channel_ids[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding,
+                    schema_ids[schema.id] if schema is not None else 0, dict(channel.metadata))
+            writer.add_message(channel_ids[channel.id], log_time=message.log_time, data=message.data,
+                               publish_time=message.publish_time, sequence=message.sequence)
+            count += 1
+        if writer is None:
+            writer = Writer(out, compression=CompressionType.ZSTD)
+            writer.start(profile=stream.profile, library="lta_bringup.bag recover")
+        writer.finish()
+    return count, stream.truncated
 
 
 def format_info(path: Path, contents: BagContents) -> str:
@@ -159,12 +198,31 @@ def main(argv: list[str] | None = None) -> int:
                        help="primitives: the URDF's boxes, cylinders and spheres, loads anywhere "
                        "(default); package: the meshes as package://a1/... (Foxglove desktop with "
                        "the pybullet_data folder on its ROS package path)")
+    rec_p = sub.add_parser(
+        "recover", help="finish a file a crash cut short: its complete messages, with summary and index",
+        description="Write the complete messages of a recording that a crash cut short (a recorder killed "
+        "with SIGKILL, a full disk) to a finished MCAP: summary, indexes and statistics, readable by "
+        "rosbags, mcap-ros2-support and Foxglove. The messages after the last complete chunk are lost "
+        "(at most the recorder's flush period, 1 s). A complete file is copied as it is.")
+    rec_p.add_argument("file", type=Path, help="the cut-short MCAP")
+    rec_p.add_argument("-o", "--output", type=Path, required=True, help="MCAP file to write (not FILE)")
     args = parser.parse_args(argv)
 
     if not args.file.is_file():
         parser.error(f"no such file: {args.file}")
     if args.command == "info":
         print(format_info(args.file, read_contents(args.file)))
+        return 0
+    if args.command == "recover":
+        if args.output.resolve() == args.file.resolve():
+            parser.error("recover: -o must name another file than FILE")
+        try:
+            count, truncated = recover(args.file, args.output)
+        except OSError as error:
+            print(f"error: cannot write {args.output}: {error.strerror}", file=sys.stderr)
+            return 1
+        ended = f"it ended inside a record ({truncated})" if truncated else "it was complete"
+        print(f"wrote {args.output}: {count} messages of {args.file}; {ended}")
         return 0
     if args.command == "viz":
         from lta_bringup.viz import write_viz

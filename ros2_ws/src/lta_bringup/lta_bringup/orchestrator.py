@@ -8,7 +8,10 @@ SIGKILL). However often Ctrl-C comes, the stop runs once, to its end.
 The contract with a node process (``lta_sim.node_runtime.run_nodes`` keeps it): it starts with
 SIGINT blocked and unblocks it once its handler is in place, so a Ctrl-C during its imports is a
 clean stop, not a KeyboardInterrupt traceback; and it dies with the orchestrator, however the
-orchestrator dies (``PARENT_PID_ENV``).
+orchestrator dies (``PARENT_PID_ENV``). With a ``check`` (``lta_bringup.run``'s look for another
+stack on the ROS domain), its processes are held (``node_group --hold``): they import, then wait
+for the release line on stdin while the check runs; a check that fails ends their input instead,
+and they exit before they have built a node.
 """
 
 from __future__ import annotations
@@ -20,11 +23,14 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
+from lta_bringup.node_group import RELEASE
 from lta_sim.node_runtime import DISCOVERY_ENV, PARENT_PID_ENV, READY_LINE
 
 STOP_GRACE_S = 10.0
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # Ctrl-C; `kill` and CI time-outs
+REFUSED = 2  # the exit code when the check refused the start: no node was built
 
 
 @dataclass
@@ -62,8 +68,10 @@ class Interrupted(Exception):
 
 
 class Orchestrator:
-    def __init__(self, nodes: list[NodeProcess], out=None, ready_timeout_s: float = 60.0) -> None:
+    def __init__(self, nodes: list[NodeProcess], out=None, ready_timeout_s: float = 60.0,
+                 check: Callable[[], str | None] | None = None) -> None:
         self.nodes = nodes
+        self.check = check  # run while the processes are held: None to go on, or why not
         self.out = out or sys.stdout
         self.ready_timeout_s = ready_timeout_s
         self.print_lock = threading.Lock()
@@ -109,11 +117,22 @@ class Orchestrator:
             try:
                 node.process = subprocess.Popen(
                     node.command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                    stdin=subprocess.PIPE if self.check else None,
                     env=own_env, start_new_session=True, bufsize=1,
                 )
             finally:
                 signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
             threading.Thread(target=self._relay, args=(node,), daemon=True).start()
+
+    def release(self, go: bool) -> None:
+        """End the hold of every process: the release line, or (go False) only the end of input."""
+        for node in self.nodes:
+            try:
+                if go:
+                    node.process.stdin.write(RELEASE + "\n")
+                node.process.stdin.close()
+            except OSError:  # it died already; check_alive will say so
+                pass
 
     def check_alive(self) -> None:
         for node in self.nodes:
@@ -194,6 +213,12 @@ class Orchestrator:
     def _run(self, duration_s: float | None) -> int:
         try:
             self.start()
+            if self.check:
+                problem = self.check()
+                self.release(go=problem is None)
+                if problem is not None:
+                    self.log("run", f"error: {problem}")
+                    return REFUSED
             self.wait_ready()
             self.log("run", f"all {len(self.nodes)} processes ready: {', '.join(n.label for n in self.nodes)}")
             started = time.monotonic()

@@ -7,7 +7,13 @@ recorder cannot describe is still recorded (with an empty schema and a warning).
 
 Crash safety: the writer closes a chunk at ``chunk_size`` bytes and at least every
 ``flush_period`` seconds and flushes it to the file, so a killed recorder loses at most the
-messages of the last flush period; the chunks before it stay readable.
+messages of the last flush period; the chunks before it stay readable
+(``python -m lta_bringup.bag recover`` finishes such a file).
+
+Nothing lost (docs/reliability.md, "Recordings lose nothing"): every /clock it has written is
+echoed on ``PROGRESS_TOPIC``; a lockstep bridge offers no tick far ahead of it
+(``lta_bringup.recorded_bridge``), and the stack's processes wait before they start until this
+recorder has matched their publishers (``lta_bringup.record_gate``).
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from pathlib import Path
 from mcap.writer import CompressionType, Writer
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
 from lta_bringup.msg_definitions import DefinitionNotFound, full_definition
 from lta_sim.node_runtime import NodeConfigError, run_node
@@ -26,6 +33,15 @@ from lta_sim.node_runtime import NodeConfigError, run_node
 DEFAULT_TOPIC_PREFIXES = ("/lta/",)
 DEFAULT_TOPICS = ("/cmd_vel", "/clock")
 RECORD_DEPTH = 1000  # deep queue: a slow write must not drop messages
+NODE_NAME = "lta_recorder"
+# The newest /clock written (its bytes, echoed): what a lockstep bridge waits for. Latched, so a
+# bridge that subscribes late still learns it; not itself recorded.
+PROGRESS_TOPIC = "/lta/recorder/progress"
+
+
+def records(topic: str, prefixes=DEFAULT_TOPIC_PREFIXES, topics=DEFAULT_TOPICS) -> bool:
+    """Whether the recorder records ``topic`` (the one rule, also used by the record gate)."""
+    return topic != PROGRESS_TOPIC and (topic in topics or topic.startswith(tuple(prefixes)))
 
 
 def qos_yaml(profiles) -> str:
@@ -49,21 +65,22 @@ def qos_yaml(profiles) -> str:
 
 
 def subscription_qos(profiles) -> QoSProfile:
-    """Reliable only if every publisher is reliable, so no publisher is left unmatched."""
-    reliable = bool(profiles) and all(
-        p.reliability == ReliabilityPolicy.RELIABLE for p in profiles
-    )
+    """Reliable only if every publisher is reliable, transient-local only if every publisher is
+    (then what was latched before the recorder subscribed is recorded too): no publisher is left
+    unmatched."""
+    reliable = bool(profiles) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
+    latched = bool(profiles) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=RECORD_DEPTH,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.VOLATILE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
 
 
 class Recorder(Node):
     def __init__(self, **node_options) -> None:
-        super().__init__("lta_recorder", **node_options)
+        super().__init__(NODE_NAME, **node_options)
         path = self.declare_parameter("path", "recordings/lta.mcap").value
         self.prefixes = tuple(self.declare_parameter("topic_prefixes", list(DEFAULT_TOPIC_PREFIXES)).value)
         self.extra_topics = set(self.declare_parameter("topics", list(DEFAULT_TOPICS)).value)
@@ -86,6 +103,9 @@ class Recorder(Node):
         self.closed = False
         # After SIGINT, keep writing what the subscriptions have already received.
         self.drain_seconds = float(self.declare_parameter("drain_seconds", 0.5).value)
+        self.pub_progress = self.create_publisher(
+            Clock, PROGRESS_TOPIC, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
 
         self.discover()
         self.create_timer(discovery_period, self.discover)
@@ -93,7 +113,7 @@ class Recorder(Node):
         self.get_logger().info(f"recording to {self.path}")
 
     def wanted(self, topic: str) -> bool:
-        return topic in self.extra_topics or topic.startswith(self.prefixes)
+        return records(topic, self.prefixes, self.extra_topics)
 
     def discover(self) -> None:
         """Subscribe to every wanted topic that has appeared since the last look."""
@@ -148,6 +168,8 @@ class Recorder(Node):
             data=data, sequence=self.counts[topic],
         )
         self.counts[topic] += 1
+        if topic == "/clock":
+            self.pub_progress.publish(data)  # the same type: the bytes go out as they came
 
     def flush(self) -> None:
         if not self.closed:

@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from lta_bringup.orchestrator import STOP_SIGNALS, NodeProcess, Orchestrator
+from lta_bringup.orchestrator import REFUSED, STOP_SIGNALS, NodeProcess, Orchestrator
 from lta_sim import constants
 from lta_sim.node_runtime import display_problem
 from lta_sim.terrain import TERRAINS
@@ -42,7 +42,9 @@ class NodeSpec:
 
 # The stack, in start order.
 REGISTRY: dict[str, NodeSpec] = {
-    "bridge": NodeSpec("lta_sim.bridge_node", "BridgeNode", "MuJoCo A1 simulation: sensors out, joint commands in"),
+    # The bridge with the recorder's lockstep condition (lta_bringup.recorded_bridge).
+    "bridge": NodeSpec("lta_bringup.recorded_bridge", "RecordedBridgeNode",
+                       "MuJoCo A1 simulation: sensors out, joint commands in"),
     "estimator": NodeSpec("lta_estimator.node", "EstimatorNode", "state estimator: SensorState -> RobotState"),
     "bgs": NodeSpec("lta_bgs.node", "GaitSchedulerNode",
                     "bio-inspired gait scheduler: RobotState, /cmd_vel, gait -> GaitReference"),
@@ -119,6 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--no-record", action="store_true", help="do not start the recorder")
     parser.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="ROS log level of every node")
     parser.add_argument("--nodes", metavar="A,B", help="run only these nodes of the registry (comma-separated)")
+    parser.add_argument("--share-domain", action="store_true",
+                        help="start even if another LTA stack (its bridge or recorder) runs on this "
+                             "ROS_DOMAIN_ID; the two then hear each other and each recording holds both "
+                             "(default: refuse; or set another ROS_DOMAIN_ID)")
     parser.add_argument("--processes", choices=PROCESS_LAYOUTS, default=DEFAULT_LAYOUT,
                         help="per-node: every node its own process; control: estimator, scheduler, selector "
                              "and π_L share one; single: all but the recorder share one, 'stack' "
@@ -184,6 +190,8 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
             # With no controller in the stack, the bridge holds the nominal stand pose itself.
             "stand_without_commands": True, "viewer": args.viewer, "speed": args.speed,
             "wait_for_command_script": "script" in names,
+            # Lockstep never runs ahead of the recording (docs/reliability.md).
+            "wait_for_recorder": "recorder" in names,
         }
     if name == "estimator":
         return {"control_rate": args.control_rate}
@@ -225,12 +233,24 @@ def process_groups(layout: str, names: list[str]) -> dict[str, list[str]]:
 
 
 def process_command(group: list[str], args: argparse.Namespace, record: Path | None, names: list[str]) -> list[str]:
-    log = ["--ros-args", "--log-level", args.log_level]
-    if len(group) == 1:
-        name = group[0]
-        return [sys.executable, "-m", REGISTRY[name].module, *log, *node_ros_args(name, args, record, names)]
+    """Every process is a ``node_group``: held until the domain is checked (unless
+    --share-domain), and, when the recorder runs, started only once it has matched the group's
+    publishers (the recorder's own group waits for nothing)."""
     specs = [{"factory": REGISTRY[n].factory, "ros_args": node_ros_args(n, args, record, names)} for n in group]
-    return [sys.executable, "-m", "lta_bringup.node_group", json.dumps(specs), *log]
+    own = [*([] if args.share_domain else ["--hold"]),
+           *(["--recorded"] if "recorder" in names and "recorder" not in group else [])]
+    return [sys.executable, "-m", "lta_bringup.node_group", json.dumps(specs), *own,
+            "--ros-args", "--log-level", args.log_level]
+
+
+def other_stack_problem() -> str | None:
+    """Why this stack must not start (another runs on the ROS domain), or None."""
+    from lta_bringup.domain import domain_id, other_stack
+
+    if found := other_stack():
+        return (f"another LTA stack runs on ROS_DOMAIN_ID {domain_id()} ({', '.join(found)}); stop it, "
+                "set another ROS_DOMAIN_ID, or pass --share-domain")
+    return None
 
 
 def check_input_files(args: argparse.Namespace, names: list[str], parser: argparse.ArgumentParser) -> None:
@@ -267,11 +287,11 @@ def main(argv: list[str] | None = None) -> int:
     nodes = [NodeProcess(process, process_command(group, args, record, names),
                          stop_last=any(REGISTRY[n].stop_last for n in group), nodes=group)
              for process, group in process_groups(args.processes, names).items()]
-    code = Orchestrator(nodes).run(args.duration)
+    code = Orchestrator(nodes, check=None if args.share_domain else other_stack_problem).run(args.duration)
     # The nodes are stopped and the recording finished: a Ctrl-C now would only cut the summary.
     for sig in STOP_SIGNALS:
         signal.signal(sig, signal.SIG_IGN)
-    if record is not None:
+    if record is not None and code != REFUSED:
         print_summary(record)
     return code
 

@@ -17,6 +17,7 @@ from mcap.reader import make_reader  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 
+from lta_bringup import bag  # noqa: E402
 from lta_bringup.bag import read_contents  # noqa: E402
 from lta_bringup.msg_values import as_plain, filled, message_class  # noqa: E402
 from lta_sim.node_runtime import READY_LINE  # noqa: E402
@@ -68,26 +69,19 @@ def publish(node, count: int, period_s: float = 0.0) -> dict[str, list]:
     return sent
 
 
-def test_recording_decodes_to_the_published_messages(tmp_path, ros_node):
-    path = tmp_path / "run.mcap"
-    recorder = start_recorder(path)
-    sent = publish(ros_node, COUNT)
-    os.killpg(recorder.pid, signal.SIGINT)
-    tail = recorder.communicate(timeout=20)[0]
-    assert recorder.returncode == 0, tail
-    assert f"wrote {COUNT * len(TYPES)} messages" in tail
-
+def assert_both_readers_decode(path: Path, sent: dict[str, list], count: int) -> None:
+    """mcap-ros2-support (through the summary) and rosbags read back exactly ``sent``."""
     decoded: dict[str, list] = {t: [] for t in TYPES}
     with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
-        assert summary is not None and summary.statistics.message_count == COUNT * len(TYPES)
+        assert summary is not None and summary.statistics.message_count == count * len(TYPES)
         for schema, channel, _, msg in reader.iter_decoded_messages():
             assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
             assert "offered_qos_profiles" in channel.metadata
             decoded[channel.topic].append(msg)
     for topic in TYPES:
-        assert len(decoded[topic]) == COUNT
+        assert len(decoded[topic]) == count
         for got, want in zip(decoded[topic], sent[topic]):
             assert as_plain(got) == want, topic
 
@@ -99,10 +93,21 @@ def test_recording_decodes_to_the_published_messages(tmp_path, ros_node):
         for connection, _, raw in reader.messages():
             by_topic[connection.topic].append(reader.deserialize(raw, connection.msgtype))
     for topic in TYPES:
-        assert len(by_topic[topic]) == COUNT
+        assert len(by_topic[topic]) == count
         for got, want in zip(by_topic[topic], sent[topic]):
             assert as_plain(got) == want, topic
 
+
+def test_recording_decodes_to_the_published_messages(tmp_path, ros_node):
+    path = tmp_path / "run.mcap"
+    recorder = start_recorder(path)
+    sent = publish(ros_node, COUNT)
+    os.killpg(recorder.pid, signal.SIGINT)
+    tail = recorder.communicate(timeout=20)[0]
+    assert recorder.returncode == 0, tail
+    assert f"wrote {COUNT * len(TYPES)} messages" in tail
+
+    assert_both_readers_decode(path, sent, COUNT)
     assert read_contents(path).message_count == COUNT * len(TYPES)
 
 
@@ -119,3 +124,23 @@ def test_a_killed_recorder_leaves_its_flushed_chunks_readable(tmp_path, ros_node
     contents = read_contents(path)
     assert contents.truncated is not None  # no footer: the crash is detected, not fatal
     assert contents.message_count == 100 * len(TYPES)
+
+
+def test_bag_recover_finishes_a_killed_recording_for_every_reader(tmp_path, ros_node, capsys):
+    from rosbags.highlevel import AnyReader, AnyReaderError
+
+    path, fixed = tmp_path / "crash.mcap", tmp_path / "fixed.mcap"
+    recorder = start_recorder(path, flush_period=0.2)
+    sent = publish(ros_node, 100, period_s=0.005)
+    flushed = lambda: path.stat().st_size > 0 and read_contents(path).message_count >= 100 * len(TYPES)  # noqa: E731
+    assert wait_until(flushed, timeout=20, period=0.1), "the recorder never flushed what was published"
+    os.killpg(recorder.pid, signal.SIGKILL)
+    recorder.wait(timeout=10)
+    with pytest.raises(AnyReaderError, match="magic"):  # what the issue saw: rosbags refuses the cut file
+        with AnyReader([path]):
+            pass
+
+    assert bag.main(["recover", str(path), "-o", str(fixed)]) == 0
+    assert f"{100 * len(TYPES)} messages" in capsys.readouterr().out
+    assert_both_readers_decode(fixed, sent, 100)
+    assert read_contents(fixed).truncated is None

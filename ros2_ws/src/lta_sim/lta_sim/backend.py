@@ -1,14 +1,13 @@
-"""The simulator boundary: one small interface, and MuJoCo behind it for 1 or N robots.
+"""MuJoCo behind the robot boundary (``lta_sim.backend_interface.Backend``), for 1 or N robots.
 
-Everything above this boundary (the bridge node, the training env, the estimator benchmark)
-talks to a ``Backend``: it sends joint targets and PD gains once per control period and gets
-back sensor data sigma and simulator truth, both batched (N, ...). A hardware backend for the
-real A1 implements the same interface; docs/hardware_backend.md is its contract.
+Everything above the boundary (the bridge, the training env, the estimator benchmark) sends
+joint targets and PD gains once per control period and gets back sensor data sigma and
+simulator truth, both batched (N, ...). A hardware backend for the real A1 implements the same
+interface; docs/hardware_backend.md is its contract, docs/backend.md the boundary's decisions.
 """
 
 from __future__ import annotations
 
-import abc
 import copy
 
 import mujoco
@@ -16,6 +15,7 @@ import numpy as np
 from mujoco import rollout
 
 from lta_sim import constants as C
+from lta_sim.backend_interface import Backend, Viewable
 from lta_sim.model import build_model, model_index, set_pd_gains
 from lta_sim.rotations import quat_to_matrix
 from lta_sim.state import GroundTruth, SensorData
@@ -26,69 +26,7 @@ CONTACT_FORCE_THRESHOLD = 1.0   # a foot is in contact above this normal force [
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
-class Backend(abc.ABC):
-    """N simulated (or real) A1s stepped together, one control period per ``step``.
-
-    Attributes:
-        num_envs:   N, the number of robots.
-        control_dt: seconds of robot time one ``step`` advances.
-
-    Arrays are numpy, batched over robots first; orders as in ``lta_sim.constants`` (legs
-    FL, FR, RL, RR; joints hip, thigh, calf); units SI; frames REP 103.
-    """
-
-    num_envs: int
-    control_dt: float
-
-    @abc.abstractmethod
-    def reset(
-        self,
-        seed: int | None = None,
-        terrain: str | None = None,
-        env_ids: np.ndarray | None = None,
-        base_xy: np.ndarray | None = None,
-        base_yaw: np.ndarray | None = None,
-        q: np.ndarray | None = None,
-    ) -> tuple[SensorData, GroundTruth]:
-        """Put robots ``env_ids`` (all when None) at rest on the terrain.
-
-        seed, terrain: the terrain and its noise seed; changing them needs env_ids None.
-        base_xy:  (n, 2) spawn positions, world frame [m]; default the origin.
-        base_yaw: (n,) spawn headings [rad]; default 0.
-        q:        (n, 12) initial joint positions [rad]; default constants.NOMINAL_Q.
-        The base is lowered until the feet rest on the terrain. Returns data for all N robots.
-        """
-
-    @abc.abstractmethod
-    def step(
-        self,
-        q_target: np.ndarray,
-        kp: np.ndarray | float | None = None,
-        kd: np.ndarray | float | None = None,
-    ) -> tuple[SensorData, GroundTruth]:
-        """Hold q_target (N, 12) [rad] for one control period under the joint PD law.
-
-        kp, kd: gains for this and later periods, scalar, (N,) or (N, 12); None keeps the
-        current ones (initially constants.KP, constants.KD). kp = 0, kd = constants.DAMPING_KD
-        is the damping mode. Returns the data at the end of the period.
-        """
-
-    @abc.abstractmethod
-    def push(self, env_ids: np.ndarray, linear_velocity: np.ndarray,
-             angular_velocity: np.ndarray | None = None) -> None:
-        """Set the base velocity of robots env_ids: linear (n, 3) world frame [m/s], angular
-        (n, 3) body frame [rad/s] (unchanged when None). Takes effect in the next ``step``."""
-
-    @abc.abstractmethod
-    def set_base_height(self, env_ids: np.ndarray, height: np.ndarray | float) -> None:
-        """Lift (or lower) robots env_ids to ``height`` [m] above the terrain under the base and
-        hold them still there: the next ``step`` drops them from rest."""
-
-    def close(self) -> None:
-        """Release threads or hardware."""
-
-
-class MujocoBackend(Backend):
+class MujocoBackend(Backend, Viewable):
     """N A1s in MuJoCo, each in its own world (robots never meet), stepped by mujoco.rollout.
 
     Each robot has its own MjModel copy, so per-robot parameters (the PD gains, and later
@@ -234,8 +172,6 @@ class MujocoBackend(Backend):
         self._warmstart[ids] = 0.0
 
     def set_dynamics(self, env_ids, foot_friction=None, trunk_mass_offset=None) -> None:
-        """Domain randomisation (Supplementary Table 4) of robots env_ids: the feet's sliding
-        friction (n,) and the trunk mass plus an offset (n,) [kg]. Kept until changed again."""
         ids = self._ids(env_ids)
         for row, i in enumerate(ids):  # per randomised robot at reset, never per step
             model = self.models[i]
@@ -244,8 +180,8 @@ class MujocoBackend(Backend):
             if trunk_mass_offset is not None:
                 model.body_mass[self._trunk] = self.model.body_mass[self._trunk] + trunk_mass_offset[row]
 
+    # --- Viewable -----------------------------------------------------------------------------
     def fill_data(self, env_id: int, data: mujoco.MjData) -> None:
-        """Put robot env_id's current state into ``data`` (for a viewer or a renderer)."""
         mujoco.mj_setState(self.models[env_id], data, self._obs_state[env_id], _FULL)
         mujoco.mj_forward(self.models[env_id], data)
 

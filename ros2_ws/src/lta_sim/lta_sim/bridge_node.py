@@ -1,25 +1,18 @@
-"""The bridge node: the simulated A1 behind the topics a real robot would have.
+"""The bridge node: the robot behind the topics a real A1 would have (ROS shell of ``lta_sim.bridge``).
 
-Publishes SensorState (sigma), sensor_msgs/Imu, sensor_msgs/JointState, SimGroundTruth and
-/clock; applies JointCommand (q*, Kp, Kd). Two modes:
-
-- lockstep: the simulation advances one control period only when the command for the last
-  published tick has arrived (its header stamp equals that tick's stamp). Deterministic and
-  independent of machine load. ``speed`` caps it at a multiple of real time (0: no cap).
-- realtime: a wall-clock timer advances the simulation every control period with the latest
-  command, like hardware. A watchdog switches to damping (Kp = 0, Kd > 0) when no command has
-  arrived for ``watchdog_timeout`` seconds and back when commands resume.
-
-With ``stand_without_commands`` the bridge holds the nominal stand pose itself for as long as no
-node publishes joint commands, so the simulator can be run and recorded alone.
+Publishes /clock, SimGroundTruth, sensor_msgs/Imu, sensor_msgs/JointState and SensorState (sigma)
+at every tick it offers; applies JointCommand (q*, Kp, Kd), clipped to the joint limits and the
+gain range (``lta_sim.inputs.read_joint_command``); ``/lta/sim/reset`` re-spawns the robot. When
+to step and towards what (lockstep, real time, watchdog, stand pose) is ``BridgeCore``'s to
+decide; the backend is built by ``make_backend`` from the node's parameters (MuJoCo by default,
+injected in tests). Decisions: docs/backend.md, docs/design.md ("Bridge node").
 """
 
 from __future__ import annotations
 
 import math
-import time
+from collections.abc import Callable
 
-import numpy as np
 from lta_msgs.msg import JointCommand, ScriptCommand, SensorState, SimGroundTruth
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -27,73 +20,66 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from lta_sim import constants, conversions
-from lta_sim.backend import MujocoBackend
-from lta_sim.inputs import RejectLog, joint_command_problem, stamp_problem
+from lta_sim.backend_interface import Backend, Viewable
+from lta_sim.bridge import HEARTBEAT_S, BridgeConfig, BridgeCore, Output
+from lta_sim.inputs import RejectLog, read_joint_command, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, display_problem, latched_qos, reliable_qos, run_node
 from lta_sim.terrain import TERRAINS
-from lta_sim.tick_node import ModeFollower
+from lta_sim.tick_node import ModeFollower, publishers_of
 
-MODES = ("lockstep", "realtime")
 RELIABLE = reliable_qos()
-HEARTBEAT_S = 0.25
+TOPIC_COMMAND = "/lta/joint_command"
+COMMANDERS_CHECK_S = 1.0   # how often the publishers of joint commands are counted [s]
+
+
+def mujoco_backend(terrain: str, seed: int, control_rate: float, physics_rate: float) -> Backend:
+    """The bridge's default backend: one A1 in MuJoCo. Raises ValueError on bad parameters."""
+    if terrain not in TERRAINS:
+        raise ValueError(f"unknown terrain '{terrain}'; valid: {', '.join(TERRAINS)}")
+    if not (math.isfinite(control_rate) and math.isfinite(physics_rate)):
+        raise ValueError(f"rates must be finite (control_rate={control_rate}, physics_rate={physics_rate})")
+    if control_rate <= 0 or physics_rate <= 0:
+        raise ValueError(f"rates must be positive (control_rate={control_rate}, physics_rate={physics_rate})")
+    decimation = physics_rate / control_rate
+    if abs(decimation - round(decimation)) > 1e-9 or round(decimation) < 1:
+        raise ValueError(f"physics_rate {physics_rate} is not a multiple of control_rate {control_rate}")
+    from lta_sim.backend import MujocoBackend  # MuJoCo only for this backend
+
+    return MujocoBackend(num_envs=1, terrain=terrain, seed=seed, physics_dt=1.0 / physics_rate,
+                         decimation=int(round(decimation)))
 
 
 class BridgeNode(Node):
-    def __init__(self, **node_options) -> None:
+    def __init__(self, make_backend: Callable[[str, int, float, float], Backend] = mujoco_backend,
+                 **node_options) -> None:
         super().__init__("lta_bridge", **node_options)
-        self.terrain = self.declare_parameter("terrain", "flat").value
-        self.seed = int(self.declare_parameter("seed", 0).value)
-        self.mode = self.declare_parameter("mode", "lockstep").value
+        terrain = self.declare_parameter("terrain", "flat").value
+        seed = int(self.declare_parameter("seed", 0).value)
+        mode = self.declare_parameter("mode", "lockstep").value
         control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
         physics_rate = float(self.declare_parameter("physics_rate", 1.0 / constants.PHYSICS_DT).value)
-        self.speed = float(self.declare_parameter("speed", 1.0).value)
-        self.watchdog_timeout = float(self.declare_parameter("watchdog_timeout", 0.05).value)
-        self.stand_without_commands = bool(self.declare_parameter("stand_without_commands", False).value)
+        speed = float(self.declare_parameter("speed", 1.0).value)
+        watchdog_timeout = float(self.declare_parameter("watchdog_timeout", 0.05).value)
+        stand_without_commands = bool(self.declare_parameter("stand_without_commands", False).value)
         viewer = bool(self.declare_parameter("viewer", False).value)
         # A line every status_period s of simulated time (0: none) showing that the robot walks.
-        self.status_period = float(self.declare_parameter("status_period", 5.0).value)
+        status_period = float(self.declare_parameter("status_period", 5.0).value)
         # With a command script in the stack, lockstep advances only once the script has announced
         # the next tick's command (lta_sim.conversions.VelocityCommand): a run is then reproducible
         # however late the script player starts or however busy the machine is.
         wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
-        self.announced_until = -1.0
-
-        if self.terrain not in TERRAINS:
-            raise NodeConfigError(f"unknown terrain '{self.terrain}'; valid: {', '.join(TERRAINS)}")
-        if self.mode not in MODES:
-            raise NodeConfigError(f"unknown mode '{self.mode}'; valid: {', '.join(MODES)}")
-        numbers = {"control_rate": control_rate, "physics_rate": physics_rate, "speed": self.speed,
-                   "watchdog_timeout": self.watchdog_timeout, "status_period": self.status_period}
-        if not_finite := [name for name, value in numbers.items() if not math.isfinite(value)]:
-            raise NodeConfigError(f"{', '.join(not_finite)} must be finite")
-        if control_rate <= 0 or physics_rate <= 0:
-            raise NodeConfigError(f"rates must be positive (control_rate={control_rate}, physics_rate={physics_rate})")
-        decimation = physics_rate / control_rate
-        if abs(decimation - round(decimation)) > 1e-9 or round(decimation) < 1:
-            raise NodeConfigError(f"physics_rate {physics_rate} is not a multiple of control_rate {control_rate}")
-        if self.speed < 0:
-            raise NodeConfigError(f"speed must be >= 0, got {self.speed}")
-        if self.status_period < 0:
-            raise NodeConfigError(f"status_period must be >= 0, got {self.status_period}")
-        if viewer and (problem := display_problem()):
-            raise NodeConfigError(problem)
-
-        self.backend = MujocoBackend(
-            num_envs=1, terrain=self.terrain, seed=self.seed,
-            physics_dt=1.0 / physics_rate, decimation=int(round(decimation)),
-        )
-        self.control_dt = 1.0 / control_rate
-        self.episode = 0
-        self.command: JointCommand | None = None      # last valid command
-        self.pending: JointCommand | None = None      # lockstep: command for the current tick
-        self.last_command_wall = None
-        self.damping = False
-        self.fallen = False
-        # Tick statistics, printed at shutdown: sensor-to-command latency, missed ticks, speed.
-        self.offered_wall: dict[int, float] = {}
-        self.latencies: list[float] = []
-        self.ticks = self.missed = 0
-        self.started_wall = time.monotonic()
+        try:
+            config = BridgeConfig(mode=mode, speed=speed, watchdog_timeout=watchdog_timeout,
+                                  stand_without_commands=stand_without_commands, wait_for_script=wait_for_script,
+                                  status_period=status_period, terrain=terrain, seed=seed)
+            if viewer and (problem := display_problem()):
+                raise ValueError(problem)
+            backend = make_backend(terrain, seed, control_rate, physics_rate)
+        except ValueError as error:
+            raise NodeConfigError(str(error)) from error
+        if viewer and not isinstance(backend, Viewable):
+            raise NodeConfigError(f"a {type(backend).__name__} cannot be shown in the viewer")
+        self.core = BridgeCore(backend, config, may_step=self.may_step)
         self.reject = RejectLog(self.get_logger().warning)
 
         self.pub_sensor = self.create_publisher(SensorState, "/lta/sensor_state", RELIABLE)
@@ -101,197 +87,112 @@ class BridgeNode(Node):
         self.pub_joints = self.create_publisher(JointState, "/lta/joint_states", RELIABLE)
         self.pub_truth = self.create_publisher(SimGroundTruth, "/lta/sim/ground_truth", RELIABLE)
         self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE)
-        self.create_subscription(JointCommand, "/lta/joint_command", self.on_command, RELIABLE)
+        self.create_subscription(JointCommand, TOPIC_COMMAND, self.on_command, RELIABLE)
         self.create_service(Trigger, "/lta/sim/reset", self.on_reset)
         # Whether the script drives is the player's to say (it pauses for teleop).
-        self.command_mode = ModeFollower(self, self.reject, wait_for_script, on_change=self.advance_if_fast)
+        self.command_mode = ModeFollower(self, self.reject, wait_for_script,
+                                         on_change=lambda: self.emit(self.core.on_mode(self.command_mode.scripted)))
         if wait_for_script:
             self.create_subscription(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT, self.on_announced,
                                      latched_qos(conversions.VelocityCommand.QOS_DEPTH))
 
-        self.sensor, self.truth = self.backend.reset(seed=self.seed, terrain=self.terrain)
-        self.viewer = self.open_viewer() if viewer else None
-        self.status_from = (self.sim_time, self.truth.base_position[0, :2].copy(), 0.0)  # t, xy, distance
-        self.publish()
-        if self.mode == "lockstep":
-            # Re-offer a tick nobody answered: a controller that started after it was published
-            # (DDS discovery) would otherwise wait for it forever.
-            self.create_timer(HEARTBEAT_S, self.on_heartbeat)
-        period = self.control_dt if self.mode == "realtime" else (self.control_dt / self.speed if self.speed else None)
-        if period is not None:
-            self.create_timer(period, self.on_timer)
+        self.viewer = None
+        if viewer:
+            from lta_sim.viewer import Viewer  # MuJoCo's viewer only when asked for
+
+            self.viewer = Viewer(backend)
+        self.publish()  # tick 0, spawned by the core
+        if self.core.heartbeat:
+            self.create_timer(HEARTBEAT_S, lambda: self.emit(self.core.on_heartbeat()))
+        if (period := self.core.timer_period) is not None:
+            self.create_timer(period, lambda: self.emit(self.core.on_timer(self.commanders)))
+        self.create_timer(COMMANDERS_CHECK_S,
+                          lambda: self.emit(self.core.on_commanders(self.commanders(), self.command_sources)))
         self.get_logger().info(
-            f"A1 on '{self.terrain}' (seed {self.seed}), {self.mode}, control {control_rate:g} Hz, "
+            f"A1 on '{terrain}' (seed {seed}), {mode}, control {control_rate:g} Hz, "
             f"physics {physics_rate:g} Hz" + (", holding the stand pose until commands arrive"
-                                             if self.stand_without_commands else "")
+                                             if stand_without_commands else "")
         )
 
-    # --- time ---------------------------------------------------------------------------
+    # --- for tests and tools in the same process ---------------------------------------
     @property
     def sim_time(self) -> float:
-        return float(self.truth.time[0])
+        return self.core.sim_time
+
+    @property
+    def truth(self):
+        return self.core.truth
+
+    @property
+    def episode(self) -> int:
+        return self.core.episode
 
     # --- inputs -------------------------------------------------------------------------
     def on_command(self, msg: JointCommand) -> None:
-        if problem := joint_command_problem(msg):
-            kept = "the last valid command" if self.command is not None else "damping"
-            self.reject("/lta/joint_command", problem, f"keeping {kept}")
+        targets, problems = read_joint_command(msg)
+        if targets is None:
+            kept = "the last valid command" if self.core.command is not None else "damping"
+            self.reject(TOPIC_COMMAND, problems[0], f"keeping {kept}", source=self.command_sources)
             return
-        self.command = msg
-        self.last_command_wall = time.monotonic()
-        # Ticks are keyed by integer nanoseconds: float seconds do not survive the stamp round trip.
-        offered = self.offered_wall.pop(conversions.nanoseconds(msg.header.stamp), None)
-        if offered is not None:
-            self.latencies.append(self.last_command_wall - offered)
-        if self.mode == "lockstep":
-            if abs(conversions.seconds(msg.header.stamp) - self.sim_time) < 0.5 * self.control_dt:
-                self.pending = msg
-                if self.speed == 0:
-                    self.advance_pending()
+        for problem in problems:
+            self.reject(TOPIC_COMMAND, problem, "applied clipped", source=self.command_sources, verb="clipped")
+        self.emit(self.core.on_command(conversions.seconds(msg.header.stamp), targets))
+
+    def command_sources(self) -> str:
+        return publishers_of(self, TOPIC_COMMAND)
 
     def on_announced(self, msg: ScriptCommand) -> None:
         # The bridge reads only the stamp (how far the script has announced); the selector checks the rest.
         if problem := stamp_problem(msg.header.stamp):
             self.reject(conversions.VelocityCommand.TOPIC_SCRIPT, problem, "dropped")
             return
-        self.announced_until = max(self.announced_until, conversions.seconds(msg.header.stamp))
-        self.advance_if_fast()
-
-    def advance_if_fast(self) -> None:
-        """Without a speed cap, step as soon as what lockstep waits for is in."""
-        if self.pending is not None and self.speed == 0:
-            self.advance_pending()
-
-    def script_ready(self) -> bool:
-        """The next tick's scripted command is out, or no script drives the robot now."""
-        return not self.command_mode.scripted or self.announced_until >= self.sim_time + 0.5 * self.control_dt
-
-    def advance_pending(self) -> None:
-        if self.pending is not None and self.script_ready():
-            self.advance(*self.command_target(self.pending))
+        self.emit(self.core.on_announced(conversions.seconds(msg.header.stamp)))
 
     def on_reset(self, request, response):
-        self.episode += 1
-        self.sensor, self.truth = self.backend.reset(seed=self.seed + self.episode, terrain=self.terrain)
-        self.command = self.pending = None
-        self.fallen = False
-        # Time starts again at 0, a new episode for every node (docs/tick_protocol.md): the
-        # script announces its ticks afresh, and old ticks' offer times would match new ticks.
-        self.announced_until = -1.0
-        self.offered_wall.clear()
-        self.status_from = (self.sim_time, self.truth.base_position[0, :2].copy(), 0.0)
-        self.publish()
-        response.success, response.message = True, f"re-spawned (episode {self.episode})"
+        out = self.core.reset()
+        response.success, response.message = True, f"re-spawned (episode {self.core.episode})"
         self.get_logger().info(response.message)
+        self.emit(out)
         return response
 
-    # --- stepping -----------------------------------------------------------------------
     def commanders(self) -> int:
-        return self.count_publishers("/lta/joint_command")
+        return self.count_publishers(TOPIC_COMMAND)
 
-    def on_heartbeat(self) -> None:
-        if time.monotonic() - self.last_publish_wall > HEARTBEAT_S:
+    def may_step(self) -> bool:
+        """One more lockstep condition, for a subclass to add (``BridgeCore``'s ``may_step``)."""
+        return True
+
+    # --- outputs ------------------------------------------------------------------------
+    def emit(self, out: Output) -> None:
+        """Log the core's lines, then publish the tick it offers."""
+        logger = self.get_logger()
+        for level, line in out.lines:
+            # One call site per level: rclpy refuses a call site whose severity changes.
+            if level == "warning":
+                logger.warning(line)
+            else:
+                logger.info(line)
+        if out.offer:
             self.publish()
 
-    def on_timer(self) -> None:
-        if self.mode == "lockstep":
-            if self.pending is not None:
-                self.advance_pending()
-            elif self.stand_without_commands and self.commanders() == 0:
-                self.advance(*self.stand_target())
-            return
-        self.advance(*self.realtime_target())
-
-    @staticmethod
-    def command_target(msg: JointCommand) -> tuple[np.ndarray, float, float]:
-        return np.asarray(msg.position, dtype=float), msg.kp, msg.kd
-
-    @staticmethod
-    def stand_target() -> tuple[np.ndarray, float, float]:
-        return constants.NOMINAL_Q, constants.KP, constants.KD
-
-    def realtime_target(self) -> tuple[np.ndarray, float, float]:
-        """The latest command, the stand pose before any, or damping when commands stop."""
-        if self.command is None and self.stand_without_commands:
-            return self.stand_target()
-        stale = self.last_command_wall is None or time.monotonic() - self.last_command_wall > self.watchdog_timeout
-        if stale and not self.damping:
-            self.get_logger().warning(f"no JointCommand for {self.watchdog_timeout * 1e3:.0f} ms: damping mode")
-        elif not stale and self.damping:
-            self.get_logger().info("JointCommand resumed: leaving damping mode")
-        self.damping = stale
-        if stale:
-            return self.sensor.q[0], 0.0, constants.DAMPING_KD
-        if abs(conversions.seconds(self.command.header.stamp) - self.sim_time) > 0.5 * self.control_dt:
-            self.missed += 1  # the controllers have not answered the last tick in time
-        return self.command_target(self.command)
-
-    def advance(self, q: np.ndarray, kp: float, kd: float) -> None:
-        """One control period towards joint targets ``q`` with gains ``kp``, ``kd``."""
-        self.pending = None
-        self.ticks += 1
-        self.sensor, self.truth = self.backend.step(
-            np.asarray(q, dtype=float)[None], kp=np.array([kp]), kd=np.array([kd]))
-        fallen = bool(self.truth.fallen[0])
-        if fallen and not self.fallen:
-            self.get_logger().warning(
-                f"the robot has fallen (base height {self.truth.base_height[0]:.2f} m); "
-                "call /lta/sim/reset to re-spawn")
-        self.fallen = fallen
-        self.log_status()
-        self.publish()
-
-    def log_status(self) -> None:
-        t0, xy0, distance = self.status_from
-        if not self.status_period or self.sim_time - t0 < self.status_period - 1e-9:
-            return
-        xy = self.truth.base_position[0, :2].copy()
-        step = float(np.linalg.norm(xy - xy0))
-        self.status_from = (self.sim_time, xy, distance + step)
-        self.get_logger().info(
-            f"t = {self.sim_time:.1f} s: {step / (self.sim_time - t0):.2f} m/s over the last {self.sim_time - t0:.2g} s, "
-            f"{distance + step:.1f} m walked, base height {self.truth.base_height[0]:.2f} m"
-            + (", fallen" if self.fallen else ""))
-
-    def open_viewer(self):
-        import mujoco
-        import mujoco.viewer
-
-        self.view_data = mujoco.MjData(self.backend.model)
-        self.backend.fill_data(0, self.view_data)
-        return mujoco.viewer.launch_passive(self.backend.model, self.view_data)
+    def publish(self) -> None:
+        if self.viewer is not None:
+            self.viewer.sync()
+        core = self.core
+        t = core.sim_time
+        clock = Clock()
+        clock.clock = conversions.stamp(t)
+        self.pub_clock.publish(clock)
+        self.pub_truth.publish(conversions.ground_truth_msg(core.truth, t, core.config.terrain, core.episode))
+        self.pub_imu.publish(conversions.imu_msg(core.sensor, t))
+        self.pub_joints.publish(conversions.joint_state_msg(core.sensor, t))
+        # SensorState last: in lockstep its arrival starts the next tick of the controllers.
+        self.pub_sensor.publish(conversions.sensor_state_msg(core.sensor, t))
 
     def close(self) -> None:
         if self.viewer is not None:
             self.viewer.close()
-        print(self.tick_report(), flush=True)
-
-    def tick_report(self) -> str:
-        wall = time.monotonic() - self.started_wall
-        line = (f"tick stats: {self.ticks} ticks, {self.missed} missed, real-time factor "
-                f"{self.sim_time / wall:.2f}")
-        if self.latencies:
-            p50, p99 = np.percentile(np.array(self.latencies) * 1e3, [50, 99])
-            line += f", sensor-to-command latency p50 {p50:.2f} ms, p99 {p99:.2f} ms"
-        return line
-
-    def publish(self) -> None:
-        if self.viewer is not None and self.viewer.is_running():
-            self.backend.fill_data(0, self.view_data)
-            self.viewer.sync()
-        self.last_publish_wall = time.monotonic()
-        t = self.sim_time
-        clock = Clock()
-        clock.clock = conversions.stamp(t)
-        self.pub_clock.publish(clock)
-        self.pub_truth.publish(conversions.ground_truth_msg(self.truth, t, self.terrain, self.episode))
-        self.pub_imu.publish(conversions.imu_msg(self.sensor, t))
-        self.pub_joints.publish(conversions.joint_state_msg(self.sensor, t))
-        # SensorState last: in lockstep its arrival starts the next tick of the controllers.
-        self.offered_wall.setdefault(conversions.nanoseconds(clock.clock), self.last_publish_wall)
-        if len(self.offered_wall) > 100:  # ticks nobody answered
-            self.offered_wall.pop(min(self.offered_wall))
-        self.pub_sensor.publish(conversions.sensor_state_msg(self.sensor, t))
+        print(self.core.report(), flush=True)
 
 
 def main(args: list[str] | None = None) -> int:

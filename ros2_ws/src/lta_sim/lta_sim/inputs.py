@@ -2,9 +2,10 @@
 
 Pure functions over message fields (duck-typed, no ROS import). Each ``*_problem`` returns None
 when the node may use the message, else a ``Problem`` naming the cause; the node then drops the
-message, or answers its tick with a safe value, and logs through ``RejectLog``. The gait-specific
-checks (gait ids, GaitCommand, ScriptCommand, GaitReference) live in ``lta_bgs.validation``, next
-to the gait table. Why each topic is checked where it is: docs/reliability.md.
+message, answers its tick with a safe value, or (JointCommand) clips it, and logs through
+``RejectLog``. The gait-specific checks (gait ids, GaitCommand, ScriptCommand, GaitReference)
+live in ``lta_bgs.validation``, next to the gait table. Why each topic is checked where it is:
+docs/reliability.md.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ MAX_KD = 10 * constants.KD
 
 @dataclass(frozen=True)
 class Problem:
-    """Why a message cannot be used: ``cause`` (fixed words, what log lines are throttled by) and
+    """What is wrong with a message: ``cause`` (fixed words, what log lines are throttled by) and
     ``detail`` (the values at fault)."""
 
     cause: str
@@ -57,23 +58,48 @@ def twist_problem(msg) -> Problem | None:
                                  "angular.z": msg.angular.z})
 
 
-def joint_command_problem(msg) -> Problem | None:
-    """JointCommand: a stamp, 12 finite targets within the joint limits, gains in [0, MAX]."""
+@dataclass(frozen=True)
+class JointTargets:
+    """What a JointCommand asks of the joints: targets q* (12,) [rad] and the PD gains."""
+
+    position: np.ndarray
+    kp: float
+    kd: float
+
+
+def read_joint_command(msg) -> tuple[JointTargets | None, list[Problem]]:
+    """A JointCommand as the bridge applies it, and what was wrong with it (docs/backend.md).
+
+    Refused, (None, [problem]): a bad stamp (no tick to match), not 12 targets (no joint order to
+    map), NaN or inf (no nearest value). Clipped, (targets, [a problem per clipped cause]):
+    targets beyond the URDF joint limits to the limits, gains to [0, MAX_KP] and [0, MAX_KD]; a
+    refusal would leave a lockstep tick unanswered, while the nearest valid command answers it.
+    """
     if problem := stamp_problem(msg.header.stamp):
-        return problem
+        return None, [problem]
     if len(msg.position) != constants.NUM_JOINTS:
-        return Problem("wrong number of joint targets", f"{len(msg.position)}, expected {constants.NUM_JOINTS}")
+        return None, [Problem("wrong number of joint targets", f"{len(msg.position)}, expected {constants.NUM_JOINTS}")]
     if problem := non_finite_problem(position=msg.position, kp=msg.kp, kd=msg.kd):
-        return problem
+        return None, [problem]
+    problems = []
     position = np.asarray(msg.position, dtype=float)
-    beyond = np.flatnonzero((position < constants.JOINT_LOWER) | (position > constants.JOINT_UPPER))
-    if len(beyond):
-        return Problem("joint target beyond its limits",
-                       ", ".join(constants.JOINT_NAMES[j] for j in beyond))
+    if len(beyond := np.flatnonzero((position < constants.JOINT_LOWER) | (position > constants.JOINT_UPPER))):
+        problems.append(Problem("joint target beyond its limits",
+                                ", ".join(constants.JOINT_NAMES[j] for j in beyond)))
+    gains, faults = {}, []
     for name, gain, highest in (("kp", msg.kp, MAX_KP), ("kd", msg.kd, MAX_KD)):
-        if not 0.0 <= gain <= highest:
-            return Problem("gain out of range", f"{name} = {gain:g}, valid 0..{highest:g}")
-    return None
+        gains[name] = min(max(gain, 0.0), highest)
+        if gains[name] != gain:
+            faults.append(f"{name} = {gain:g}, valid 0..{highest:g}")
+    if faults:
+        problems.append(Problem("gain out of range", "; ".join(faults)))
+    return JointTargets(np.clip(position, constants.JOINT_LOWER, constants.JOINT_UPPER), **gains), problems
+
+
+def joint_command_problem(msg) -> Problem | None:
+    """None when the bridge applies ``msg`` as sent (what a controller must publish), else the
+    first thing it refuses or clips."""
+    return next(iter(read_joint_command(msg)[1]), None)
 
 
 def robot_state_problem(msg) -> Problem | None:
@@ -100,9 +126,11 @@ class RejectLog:
         self.last: dict[tuple[str, str], float] = {}
         self.suppressed: dict[tuple[str, str], int] = {}
 
-    def __call__(self, topic: str, problem: Problem, action: str, source: Callable[[], str] | None = None) -> None:
+    def __call__(self, topic: str, problem: Problem, action: str, source: Callable[[], str] | None = None,
+                 verb: str = "rejected") -> None:
         """Report that a message on ``topic`` had ``problem`` and what the node did instead;
-        ``source()`` (a graph query, so only called for a line that is logged) names its sender."""
+        ``source()`` (a graph query, so only called for a line that is logged) names its sender;
+        ``verb`` starts the line ("clipped" for a message used after repair)."""
         key = (topic, problem.cause)
         now = self.clock()
         if now - self.last.get(key, -math.inf) < self.period_s:
@@ -112,4 +140,4 @@ class RejectLog:
         repeats = self.suppressed.pop(key, 0)
         more = f" [{repeats} more since the last report]" if repeats else ""
         sender = f" ({source()})" if source else ""
-        self.warn(f"rejected {topic}{sender}: {problem}; {action}{more}")
+        self.warn(f"{verb} {topic}{sender}: {problem}; {action}{more}")

@@ -1,5 +1,5 @@
 """MujocoBackend: standing, spawning, determinism, batching, the PD law and its limits,
-pushes, drops, falls and partial resets."""
+pushes, drops, falls and partial resets. FakeBackend: the same fields and shapes, the PD law."""
 
 import dataclasses
 
@@ -8,6 +8,8 @@ import pytest
 
 from lta_sim import constants as C
 from lta_sim.backend import MujocoBackend
+from lta_sim.backend_interface import Backend, Viewable
+from lta_sim.testing import FakeBackend
 
 SEC = int(round(1.0 / C.CONTROL_DT))      # control steps per second
 
@@ -198,3 +200,40 @@ def test_a_fall_is_judged_from_the_ground_under_the_feet_and_the_trunk_touching_
     assert truth.base_height[1] > C.FALL_MIN_BASE_HEIGHT
     assert np.all(np.arccos(truth.gravity_body[:, 2]) < 0.1)
     assert list(truth.fallen) == [False, True]
+
+
+def test_fake_backend_has_the_same_fields_and_shapes():
+    real, fake = MujocoBackend(num_envs=2), FakeBackend(num_envs=2)
+    assert isinstance(real, Viewable) and not isinstance(fake, Viewable)
+    assert isinstance(fake, Backend) and fake.control_dt == real.control_dt
+    q = np.tile(C.NOMINAL_Q, (2, 1))
+    for calls in (lambda b: b.reset(), lambda b: b.step(q, kp=np.array([C.KP, 0.0]), kd=C.DAMPING_KD)):
+        for a, b in zip(calls(real), calls(fake)):
+            assert type(a) is type(b)
+            for name, value in _fields(a).items():
+                other = getattr(b, name)
+                assert (other.shape, other.dtype) == (value.shape, value.dtype), name
+
+
+def test_fake_backend_follows_the_pd_law_and_keeps_what_it_is_given():
+    backend = FakeBackend(num_envs=2)
+    q_target = np.stack([C.NOMINAL_Q + 0.2, C.JOINT_LOWER - 2.0])
+    kp = np.array([C.KP, 4 * C.KP])
+    first = None
+    for _ in range(10):
+        sensors, truth = backend.step(q_target, kp=kp)
+        law = kp[:, None] * (q_target - sensors.q) - C.KD * sensors.q_dot
+        np.testing.assert_allclose(sensors.tau, np.clip(law, -C.TORQUE_LIMIT, C.TORQUE_LIMIT), atol=1e-12)
+        first = sensors.q.copy() if first is None else first
+    assert np.all(np.abs(sensors.q[0] - q_target[0]) < np.abs(first[0] - q_target[0]))  # towards the target
+    assert np.isclose(np.abs(sensors.tau[1]), C.TORQUE_LIMIT).any()  # saturated far from it
+    assert truth.time[0] == pytest.approx(10 * C.CONTROL_DT)
+    np.testing.assert_array_equal(backend.steps[-1][1], np.repeat(kp[:, None], C.NUM_JOINTS, axis=1))
+    backend.set_dynamics(np.array([1]), foot_friction=np.array([0.4]), trunk_mass_offset=np.array([-0.5]))
+    assert np.isnan(backend.foot_friction[0]) and backend.foot_friction[1] == 0.4
+    assert list(backend.trunk_mass_offset) == [0.0, -0.5]
+    backend.set_base_height(np.array([0]), 0.05)
+    _, truth = backend.reset(env_ids=np.array([1]))
+    assert list(truth.fallen) == [True, False] and truth.time[1] == 0.0
+    with pytest.raises(ValueError, match="q_target"):
+        backend.step(C.NOMINAL_Q)

@@ -1,4 +1,5 @@
-"""The bridge node: lockstep determinism, the real-time watchdog, bad commands, bad parameters."""
+"""The bridge node: lockstep determinism, the real-time watchdog, bad and clipped commands, a second
+commander, an injected backend, bad parameters."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import subprocess
 import sys
 import threading
 import time
+from functools import partial
 
 import numpy as np
 import pytest
@@ -16,8 +18,10 @@ rclpy = pytest.importorskip("rclpy")
 from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth  # noqa: E402
 
 from lta_sim import constants, conversions  # noqa: E402
+from lta_sim.inputs import MAX_KP  # noqa: E402
 from lta_sim.node_runtime import READY_LINE, reliable_qos  # noqa: E402
-from lta_sim.testing import wait_until  # noqa: E402
+from lta_sim.testing import FakeBackend, in_process, wait_until, wire  # noqa: E402
+from lta_sim.testing import spin_until as spin_executor_until  # noqa: E402
 
 RELIABLE = reliable_qos()
 
@@ -167,6 +171,36 @@ def test_bad_joint_commands_are_rejected_and_the_robot_keeps_standing(ros_node):
         bridge.stop()
 
 
+def test_an_injected_backend_gets_clipped_commands_and_a_second_commander_is_reported(capfd):
+    from lta_sim.bridge_node import BridgeNode
+
+    fake = FakeBackend()
+    make = partial(BridgeNode, make_backend=lambda *parameters: fake, cli_args=["--ros-args", "-p", "speed:=0.0"])
+    err = []
+
+    def logged(needle: str) -> bool:
+        err.append(capfd.readouterr().err)
+        return needle in "".join(err)
+
+    with in_process(make) as (executor, probe, bridge):
+        _, pub = wire(executor, probe, RELIABLE, (SimGroundTruth, "/lta/sim/ground_truth"),
+                      (JointCommand, "/lta/joint_command"))
+        position = constants.NOMINAL_Q.copy()
+        position[2] = -9.0
+        pub.publish(conversions.joint_command_msg(position, 1e6, constants.KD, 0.0))  # for tick 0
+        spin_executor_until(executor, lambda: bridge.sim_time > 0.0)
+        q, kp, _ = fake.steps[-1]
+        assert q[0, 2] == constants.JOINT_LOWER[2] and kp[0, 0] == MAX_KP
+        assert logged("clipped /lta/joint_command (published by /probe): joint target beyond its limits (FL_calf); "
+                      "applied clipped")
+        assert logged(f"clipped /lta/joint_command (published by /probe): gain out of range (kp = 1e+06, "
+                      f"valid 0..{MAX_KP:g}); applied clipped")
+        assert not logged("publishers on /lta/joint_command")
+        probe.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+        spin_executor_until(executor, lambda: logged("2 publishers on /lta/joint_command (published by /probe)"))
+        assert "".join(err).count("publishers on /lta/joint_command") == 1
+
+
 def test_status_line_reports_speed_and_distance_on_simulated_time():
     bridge = Bridge(mode="realtime", stand_without_commands=True, status_period=1.0)
     try:
@@ -182,6 +216,7 @@ def test_status_line_reports_speed_and_distance_on_simulated_time():
 @pytest.mark.parametrize("params, needle", [
     ({"terrain": "lava"}, "unknown terrain 'lava'"),
     ({"control_rate": -1.0}, "rates must be positive"),
+    ({"physics_rate": ".inf"}, "rates must be finite"),
     ({"mode": "turbo"}, "unknown mode 'turbo'"),
     ({"status_period": -1.0}, "status_period must be >= 0"),
     ({"speed": ".nan"}, "speed must be finite"),

@@ -16,7 +16,8 @@ from lta_msgs.msg import JointCommand, RobotState  # noqa: E402
 
 from lta_sim import constants, conversions  # noqa: E402
 from lta_sim.fuzzing import joint_commands, script_commands  # noqa: E402
-from lta_sim.inputs import MAX_KP, Problem, RejectLog, joint_command_problem, robot_state_problem, stamp_problem  # noqa: E402
+from lta_sim.inputs import (  # noqa: E402
+    MAX_KD, MAX_KP, Problem, RejectLog, joint_command_problem, read_joint_command, robot_state_problem, stamp_problem)
 from lta_sim.testing import in_process  # noqa: E402
 
 
@@ -46,6 +47,28 @@ def test_stamps_must_be_times_of_the_simulation():
 def test_joint_commands_need_twelve_finite_targets_within_limits_and_sane_gains(changes, cause):
     problem = joint_command_problem(valid_command(**changes))
     assert (problem and problem.cause) == cause
+
+
+def test_the_bridge_clips_targets_and_gains_and_refuses_what_has_no_nearest_value():
+    position = constants.NOMINAL_Q.copy()
+    position[2], position[4] = -9.0, 9.0
+    targets, problems = read_joint_command(valid_command(position=list(position), kp=1e6, kd=-1.0))
+    expected = constants.NOMINAL_Q.copy()
+    expected[2], expected[4] = constants.JOINT_LOWER[2], constants.JOINT_UPPER[4]
+    np.testing.assert_array_equal(targets.position, expected)
+    assert (targets.kp, targets.kd) == (MAX_KP, 0.0)
+    assert [str(p) for p in problems] == [
+        "joint target beyond its limits (FL_calf, FR_thigh)",
+        f"gain out of range (kp = 1e+06, valid 0..{MAX_KP:g}; kd = -1, valid 0..{MAX_KD:g})"]
+    targets, problems = read_joint_command(valid_command())  # valid: applied as sent
+    assert problems == [] and (targets.kp, targets.kd) == (constants.KP, constants.KD)
+    np.testing.assert_array_equal(targets.position, constants.NOMINAL_Q)
+    negative = valid_command()
+    negative.header.stamp = Time(sec=-1, nanosec=0)
+    for msg, cause in ((valid_command(position=[0.0] * 13), "wrong number of joint targets"),
+                       (valid_command(kp=math.nan), "NaN or inf"), (negative, "negative stamp")):
+        targets, problems = read_joint_command(msg)
+        assert targets is None and [p.cause for p in problems] == [cause]
 
 
 def test_a_problem_names_the_fields_and_joints_at_fault():
@@ -94,25 +117,29 @@ def bridge():
 
 @settings(max_examples=150, deadline=None)
 @given(command=joint_commands(), answer_the_tick=st.booleans())
-def test_the_bridge_applies_only_valid_commands_and_stays_finite(bridge, command, answer_the_tick):
-    if answer_the_tick:  # the stamp of the offered tick, so that a valid command steps the simulation
-        command.header.stamp = conversions.stamp(bridge.sim_time)
-    on_tick = abs(conversions.seconds(command.header.stamp) - bridge.sim_time) < 0.5 * constants.CONTROL_DT
-    ticks = bridge.ticks
+def test_the_bridge_applies_usable_commands_clipped_and_stays_finite(bridge, command, answer_the_tick):
+    core = bridge.core
+    if answer_the_tick:  # the stamp of the offered tick, so that a usable command steps the simulation
+        command.header.stamp = conversions.stamp(core.sim_time)
+    on_tick = abs(conversions.seconds(command.header.stamp) - core.sim_time) < 0.5 * constants.CONTROL_DT
+    ticks = core.ticks
+    usable = read_joint_command(command)[0] is not None
     bridge.on_command(command)
-    assert bridge.ticks == ticks + (on_tick and joint_command_problem(command) is None)
-    if bridge.command is not None:
-        assert joint_command_problem(bridge.command) is None
+    assert core.ticks == ticks + (on_tick and usable)
+    if core.command is not None:
+        _, targets = core.command
+        assert np.all((targets.position >= constants.JOINT_LOWER) & (targets.position <= constants.JOINT_UPPER))
+        assert 0.0 <= targets.kp <= MAX_KP and 0.0 <= targets.kd <= MAX_KD
     for field in ("q", "q_dot", "tau", "gyro", "accelerometer", "foot_force"):
-        assert np.isfinite(getattr(bridge.sensor, field)).all(), field
+        assert np.isfinite(getattr(core.sensor, field)).all(), field
 
 
 @settings(max_examples=50, deadline=None)
 @given(announced=script_commands())
 def test_the_bridge_reads_only_well_formed_script_stamps(bridge, announced):
-    before = bridge.announced_until
+    before = bridge.core.announced_until
     bridge.on_announced(announced)
     if stamp_problem(announced.header.stamp):
-        assert bridge.announced_until == before
+        assert bridge.core.announced_until == before
     else:
-        assert bridge.announced_until == max(before, conversions.seconds(announced.header.stamp))
+        assert bridge.core.announced_until == max(before, conversions.seconds(announced.header.stamp))
