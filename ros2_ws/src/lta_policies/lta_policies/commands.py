@@ -67,6 +67,14 @@ class CommandConfig:
     vx_max_by_gait: tuple[float, ...] | None = None
     vy_max_by_gait: tuple[float, ...] | None = None
     lateral_share: float = 0.0
+    # A curriculum on the per-gait ranges (ours): they are scaled by a reach that starts at
+    # ``initial_reach`` and grows by ``reach_step`` each time the episodes that end track their
+    # commands (mean velocity error below ``reach_error``), up to 1. Why: given the whole range
+    # at once, π_L met errors where the velocity kernel is flat (psi(e^2 / 0.4^2) ~ 0 beyond
+    # 0.8 m/s off), learnt only that moving fast falls, and stood still (session 5).
+    initial_reach: float = 1.0
+    reach_step: float = 0.05
+    reach_error: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("vx_max_by_gait", "vy_max_by_gait"):
@@ -77,6 +85,8 @@ class CommandConfig:
             raise ValueError("vx_max_by_gait and vy_max_by_gait come together")
         if not 0.0 <= self.lateral_share <= 1.0:
             raise ValueError(f"lateral_share must lie in [0, 1], got {self.lateral_share}")
+        if not 0.0 < self.initial_reach <= 1.0:
+            raise ValueError(f"initial_reach must lie in (0, 1], got {self.initial_reach}")
 
 
 # The command ranges π_L is trained over beyond Table 4 (ours, issue 12): Figure 4's speeds up to
@@ -86,6 +96,7 @@ WIDE_COMMANDS = CommandConfig(
     vx_max_by_gait=(0.0, 2.0, 2.5, 2.0, 1.0, 1.0, 1.0, 1.0),
     vy_max_by_gait=(0.0, 0.5, 0.3, 0.2, 0.2, 0.2, 0.2, 0.2),
     lateral_share=0.5,
+    initial_reach=0.6,      # run 1.5 m/s (Table 4's top speed), trot 1.2, trot sideways 0.3
 )
 
 
@@ -109,10 +120,16 @@ class RandomCommands:
         self.next_command_time = np.zeros(n)
         self.next_gait_time = np.zeros(n)
         self.gait = np.full(n, STAND)
+        self.reach = cfg.initial_reach
         if held_gaits is not None:
             self.held = np.asarray(held_gaits)[np.arange(n) % len(held_gaits)]
         else:
             self.held = None
+
+    def widen(self, velocity_error: np.ndarray) -> None:
+        """Episodes just ended with these mean velocity errors: widen the ranges if they tracked."""
+        if len(velocity_error) and float(np.mean(velocity_error)) < self.cfg.reach_error:
+            self.reach = min(1.0, self.reach + self.cfg.reach_step)
 
     def reset(self, ids: np.ndarray) -> None:
         self.v_cmd[ids] = self.v_ramp[ids] = self.v_from[ids] = self.v_to[ids] = 0.0
@@ -148,8 +165,8 @@ class RandomCommands:
         self.v_cmd = self.v_ramp
         if cc.vx_max_by_gait is not None:
             # The ramp runs in fractions of the ranges in x and y; ω_z is absolute.
-            self.v_cmd = self.v_ramp * np.stack([np.asarray(cc.vx_max_by_gait)[self.gait],
-                                                np.asarray(cc.vy_max_by_gait)[self.gait],
+            self.v_cmd = self.v_ramp * np.stack([self.reach * np.asarray(cc.vx_max_by_gait)[self.gait],
+                                                self.reach * np.asarray(cc.vy_max_by_gait)[self.gait],
                                                 np.ones(len(self.gait))], axis=1)
         return self.v_cmd, self.gait
 

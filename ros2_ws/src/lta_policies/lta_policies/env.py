@@ -182,12 +182,19 @@ class LocomotionEnv:
         fallen = self.truth.fallen
         done = timeouts | fallen
         done_ids = np.flatnonzero(done)
-        if len(done_ids) and self.curriculum is not None:
+        widen = (self.commands.widen if isinstance(self.commands, RandomCommands)
+                 and self.commands.cfg.initial_reach < 1.0 else None)
+        if len(done_ids) and (self.curriculum is not None or widen is not None):
             length = np.maximum(self.episode_length_buf.numpy()[done_ids], 1)
-            self.curriculum.update(done_ids, fallen[done_ids],
-                                   self.episode_sums["velocity_error"][done_ids] / length)
+            episode_error = self.episode_sums["velocity_error"][done_ids] / length
+            if self.curriculum is not None:
+                self.curriculum.update(done_ids, fallen[done_ids], episode_error)
+            if widen is not None:
+                widen(episode_error)
         log = self._episode_log(done, fallen)
         if len(done_ids):
+            if widen is not None:
+                log["/episode/command_reach"] = float(self.commands.reach)
             if self.curriculum is not None:
                 log["/episode/terrain_level"] = float(self.curriculum.levels.mean())
             self._reset(done_ids)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -86,7 +88,7 @@ def test_table_4_commands_have_no_v_y_and_v_x_up_to_1_5():
 
 
 def test_wide_commands_follow_each_gaits_range():
-    v, gait = _sample(WIDE_COMMANDS)
+    v, gait = _sample(dataclasses.replace(WIDE_COMMANDS, initial_reach=1.0))
     vx_max, vy_max = np.asarray(WIDE_COMMANDS.vx_max_by_gait), np.asarray(WIDE_COMMANDS.vy_max_by_gait)
     assert np.all(v[:, 0] <= vx_max[gait] + 1e-12) and np.all(np.abs(v[:, 1]) <= vy_max[gait] + 1e-12)
     assert np.all(v[gait == STAND] == 0)
@@ -98,6 +100,31 @@ def test_wide_commands_follow_each_gaits_range():
     assert np.abs(v[:, 2]).max() > 0.95
 
 
+def test_the_ranges_widen_only_while_the_episodes_track_their_commands():
+    commands = RandomCommands(1000, 0.01, np.random.default_rng(4), WIDE_COMMANDS)
+    assert commands.reach == WIDE_COMMANDS.initial_reach == 0.6
+    v, gait = _sample(WIDE_COMMANDS)
+    assert v[:, 0].max() <= 0.6 * max(WIDE_COMMANDS.vx_max_by_gait) + 1e-12 and v[:, 0].max() > 1.4
+    commands.widen(np.array([0.5, 0.6]))              # far off: no wider
+    commands.widen(np.array([]))                      # no episode ended
+    assert commands.reach == 0.6
+    for _ in range(20):
+        commands.widen(np.array([0.1, 0.2]))          # tracked: wider, up to the full ranges
+    assert commands.reach == 1.0
+
+
+def test_the_env_widens_the_robust_ranges_and_logs_the_reach():
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=4, threads=1, episode_seconds=0.05, commands=WIDE_COMMANDS))
+    for _ in range(env.max_episode_length):
+        _, _, done, extras = env.step(torch.zeros(4, 12))
+    assert done.all()   # standing at a zero command tracks it: the ranges widen
+    assert extras["log"]["/episode/command_reach"] == pytest.approx(0.6 + WIDE_COMMANDS.reach_step)
+    flat = LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1, episode_seconds=0.05))
+    for _ in range(flat.max_episode_length):
+        _, _, _, extras = flat.step(torch.zeros(2, 12))
+    assert "/episode/command_reach" not in extras["log"]     # Table 4's ranges stay fixed
+
+
 def test_command_ranges_are_checked():
     with pytest.raises(ValueError, match="one per gait"):
         CommandConfig(vx_max_by_gait=(1.0,) * 3, vy_max_by_gait=(0.0,) * 3)
@@ -105,3 +132,5 @@ def test_command_ranges_are_checked():
         CommandConfig(vx_max_by_gait=(1.0,) * NUM_GAITS)
     with pytest.raises(ValueError, match="lateral_share"):
         CommandConfig(lateral_share=1.5)
+    with pytest.raises(ValueError, match="initial_reach"):
+        CommandConfig(initial_reach=0.0)
