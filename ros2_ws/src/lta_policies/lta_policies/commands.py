@@ -68,7 +68,7 @@ class CommandConfig:
     vy_max_by_gait: tuple[float, ...] | None = None
     lateral_share: float = 0.0
     # A curriculum on the per-gait ranges (ours): they are scaled by a reach that starts at
-    # ``initial_reach`` and grows by ``reach_step`` each time the episodes that end track their
+    # ``initial_reach`` and grows by ``reach_step`` each time a generation of ending episodes tracks its
     # commands (mean velocity error below ``reach_error``), up to 1. Why: given the whole range
     # at once, π_L met errors where the velocity kernel is flat (psi(e^2 / 0.4^2) ~ 0 beyond
     # 0.8 m/s off), learnt only that moving fast falls, and stood still (session 5).
@@ -121,15 +121,20 @@ class RandomCommands:
         self.next_gait_time = np.zeros(n)
         self.gait = np.full(n, STAND)
         self.reach = cfg.initial_reach
+        self._ended: list[float] = []   # mean velocity errors of the episodes since the last widening
         if held_gaits is not None:
             self.held = np.asarray(held_gaits)[np.arange(n) % len(held_gaits)]
         else:
             self.held = None
 
     def widen(self, velocity_error: np.ndarray) -> None:
-        """Episodes just ended with these mean velocity errors: widen the ranges if they tracked."""
-        if len(velocity_error) and float(np.mean(velocity_error)) < self.cfg.reach_error:
-            self.reach = min(1.0, self.reach + self.cfg.reach_step)
+        """Episodes just ended with these mean velocity errors. Once as many have ended as there
+        are robots (a generation, about one episode length), widen the ranges if they tracked."""
+        self._ended.extend(np.asarray(velocity_error, dtype=float).tolist())
+        if len(self._ended) >= len(self.gait):
+            if float(np.mean(self._ended)) < self.cfg.reach_error:
+                self.reach = min(1.0, self.reach + self.cfg.reach_step)
+            self._ended = []
 
     def reset(self, ids: np.ndarray) -> None:
         self.v_cmd[ids] = self.v_ramp[ids] = self.v_from[ids] = self.v_to[ids] = 0.0

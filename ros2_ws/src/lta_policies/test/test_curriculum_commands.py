@@ -101,15 +101,17 @@ def test_wide_commands_follow_each_gaits_range():
 
 
 def test_the_ranges_widen_only_while_the_episodes_track_their_commands():
-    commands = RandomCommands(1000, 0.01, np.random.default_rng(4), WIDE_COMMANDS)
+    commands = RandomCommands(4, 0.01, np.random.default_rng(4), WIDE_COMMANDS)
     assert commands.reach == WIDE_COMMANDS.initial_reach == 0.6
     v, gait = _sample(WIDE_COMMANDS)
     assert v[:, 0].max() <= 0.6 * max(WIDE_COMMANDS.vx_max_by_gait) + 1e-12 and v[:, 0].max() > 1.4
-    commands.widen(np.array([0.5, 0.6]))              # far off: no wider
+    commands.widen(np.array([0.1, 0.1, 0.1]))         # fewer episodes than robots: no decision yet
+    assert commands.reach == 0.6
+    commands.widen(np.array([0.9]))                   # a generation of 4, mean 0.3 (not < 0.3): far off
     commands.widen(np.array([]))                      # no episode ended
     assert commands.reach == 0.6
     for _ in range(20):
-        commands.widen(np.array([0.1, 0.2]))          # tracked: wider, up to the full ranges
+        commands.widen(np.array([0.1, 0.2, 0.1, 0.2]))   # tracked: wider, up to the full ranges
     assert commands.reach == 1.0
 
 
@@ -117,7 +119,7 @@ def test_the_env_widens_the_robust_ranges_and_logs_the_reach():
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=4, threads=1, episode_seconds=0.05, commands=WIDE_COMMANDS))
     for _ in range(env.max_episode_length):
         _, _, done, extras = env.step(torch.zeros(4, 12))
-    assert done.all()   # standing at a zero command tracks it: the ranges widen
+    assert done.all()   # a generation standing at a zero command tracks it: the ranges widen
     assert extras["log"]["/episode/command_reach"] == pytest.approx(0.6 + WIDE_COMMANDS.reach_step)
     flat = LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1, episode_seconds=0.05))
     for _ in range(flat.max_episode_length):
