@@ -140,6 +140,9 @@ class LocomotionEnv:
             self.commands = ScriptedCommands(n, list(cfg.script))
         else:
             self.commands = RandomCommands(n, self.dt, self.rng, cfg.commands, cfg.held_gaits)
+        # The command curriculum of per-gait ranges (CommandConfig.initial_reach), when there is one.
+        self._widen_commands = (self.commands.widen if isinstance(self.commands, RandomCommands)
+                                and self.commands.cfg.initial_reach < 1.0 else None)
         self.time = np.zeros(n)
         self.kp = np.full(n, C.KP)
         self.kd = np.full(n, C.KD)
@@ -182,11 +185,9 @@ class LocomotionEnv:
         fallen = self.truth.fallen
         done = timeouts | fallen
         done_ids = np.flatnonzero(done)
-        widen = (self.commands.widen if isinstance(self.commands, RandomCommands)
-                 and self.commands.cfg.initial_reach < 1.0 else None)
+        widen = self._widen_commands
         if len(done_ids) and (self.curriculum is not None or widen is not None):
-            length = np.maximum(self.episode_length_buf.numpy()[done_ids], 1)
-            episode_error = self.episode_sums["velocity_error"][done_ids] / length
+            episode_error = self._episode_means(done)["velocity_error"]
             if self.curriculum is not None:
                 self.curriculum.update(done_ids, fallen[done_ids], episode_error)
             if widen is not None:
@@ -292,11 +293,15 @@ class LocomotionEnv:
                                                  truth.base_angular_velocity[:, 2], self.v_cmd)
         return reward, terms
 
+    def _episode_means(self, done: np.ndarray) -> dict[str, np.ndarray]:
+        """Each finished robot's per-tick mean of every episode sum."""
+        length = np.maximum(self.episode_length_buf.numpy()[done], 1)
+        return {k: v[done] / length for k, v in self.episode_sums.items()}
+
     def _episode_log(self, done: np.ndarray, fallen: np.ndarray) -> dict[str, float]:
         if not done.any():
             return {}
-        length = np.maximum(self.episode_length_buf.numpy()[done], 1)
-        log = {f"/episode/{k}": float((v[done] / length).mean()) for k, v in self.episode_sums.items()}
+        log = {f"/episode/{k}": float(v.mean()) for k, v in self._episode_means(done).items()}
         log["/episode/fall_rate"] = float(fallen[done].mean())
         for v in self.episode_sums.values():
             v[done] = 0.0

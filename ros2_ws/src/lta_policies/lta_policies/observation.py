@@ -34,6 +34,11 @@ def observation_terms(variant: str) -> list[tuple[str, slice]]:
     groups = [("s", STATE_LAYOUT), ("", COMMAND_LAYOUT)]
     if variant != "no_beta":
         groups.insert(0, ("beta_L", BETA_L_LAYOUT))
+    return layout_terms(groups)
+
+
+def layout_terms(groups: list[tuple[str, tuple[tuple[str, int], ...]]]) -> list[tuple[str, slice]]:
+    """(name, columns) of the terms of (prefix, layout) groups laid one after another."""
     terms, start = [], 0
     for prefix, layout in groups:
         for name, size in layout:

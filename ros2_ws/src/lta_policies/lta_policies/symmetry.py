@@ -16,7 +16,7 @@ import torch
 from tensordict import TensorDict
 
 from lta_policies.env import PRIVILEGED_LAYOUT
-from lta_policies.observation import observation_terms
+from lta_policies.observation import layout_terms, observation_terms
 from lta_sim import constants as C
 
 LEG_MIRROR = np.array([C.LEG_NAMES.index(name) for name in ("FR", "FL", "RR", "RL")])
@@ -58,11 +58,7 @@ def mirror_indices(terms: list[tuple[str, slice]]) -> tuple[np.ndarray, np.ndarr
 
 
 def privileged_terms() -> list[tuple[str, slice]]:
-    terms, start = [], 0
-    for name, size in PRIVILEGED_LAYOUT:
-        terms.append((name, slice(start, start + size)))
-        start += size
-    return terms
+    return layout_terms([("", PRIVILEGED_LAYOUT)])
 
 
 class Mirror:
