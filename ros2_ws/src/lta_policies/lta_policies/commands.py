@@ -136,6 +136,15 @@ class RandomCommands:
                 self.reach = min(1.0, self.reach + self.cfg.reach_step)
             self._ended = []
 
+    def state_dict(self) -> dict:
+        return {"reach": self.reach, "ended": list(self._ended)}
+
+    def load_state_dict(self, state: dict) -> None:
+        reach = float(state["reach"])
+        if not 0.0 < reach <= 1.0:
+            raise ValueError(f"command curriculum state: reach must lie in (0, 1], got {reach}")
+        self.reach, self._ended = reach, [float(e) for e in state["ended"]]
+
     def reset(self, ids: np.ndarray) -> None:
         self.v_cmd[ids] = self.v_ramp[ids] = self.v_from[ids] = self.v_to[ids] = 0.0
         self.next_command_time[ids] = self.next_gait_time[ids] = 0.0

@@ -27,6 +27,11 @@ SPAWN_YAW_SPREAD = 0.3                                # [rad] about +x
 # flat-trained π_L averaged 0.35 on the first levels; twice that is walking elsewhere.
 PROMOTE_BELOW_ERROR = 0.35
 DEMOTE_ABOVE_ERROR = 0.7
+# An episode's mean share of feet off their reference contact (metrics.contact_error). Promoted on
+# velocity alone, π_L learnt to drag its swing feet on rough bands (session 6: feet on the ground
+# in swing rose from 3 % to 10 % of trot's foot-ticks on flat, Figure 3a flat contact error 12 -> 18 %),
+# where iteration 500 averaged 0.17-0.18 on levels 0-1, 0.20 on 2-3 and 0.25 on 4-5.
+PROMOTE_BELOW_CONTACT_ERROR = 0.22
 
 
 class TerrainCurriculum:
@@ -38,15 +43,26 @@ class TerrainCurriculum:
         self.rng = rng
         self.levels = rng.integers(0, initial_max_level + 1, num_envs)
 
-    def update(self, ids: np.ndarray, fell: np.ndarray, velocity_error: np.ndarray) -> None:
+    def update(self, ids: np.ndarray, fell: np.ndarray, velocity_error: np.ndarray,
+               contact_error: np.ndarray) -> None:
         """Robots ``ids`` finished an episode; ``fell`` says which by falling, ``velocity_error``
-        is each one's mean over the episode."""
+        and ``contact_error`` are each one's means over the episode."""
         down = fell | (velocity_error > DEMOTE_ABOVE_ERROR)
-        up = ~down & (velocity_error < PROMOTE_BELOW_ERROR)
+        up = ~down & (velocity_error < PROMOTE_BELOW_ERROR) & (contact_error < PROMOTE_BELOW_CONTACT_ERROR)
         levels = self.levels[ids] + up.astype(int) - down.astype(int)
         mastered = levels >= NUM_LEVELS
         levels[mastered] = self.rng.integers(0, NUM_LEVELS, int(mastered.sum()))
         self.levels[ids] = np.clip(levels, 0, NUM_LEVELS - 1)
+
+    def state_dict(self) -> dict:
+        return {"levels": self.levels.tolist()}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Levels of a checkpoint; from a run with another number of robots, drawn from its levels."""
+        saved = np.asarray(state["levels"], dtype=int)
+        if saved.ndim != 1 or len(saved) == 0 or not ((0 <= saved) & (saved < NUM_LEVELS)).all():
+            raise ValueError(f"terrain curriculum state: expected levels in [0, {NUM_LEVELS - 1}], got {saved}")
+        self.levels = saved.copy() if len(saved) == len(self.levels) else self.rng.choice(saved, len(self.levels))
 
     def spawn(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(base_xy (k, 2), base_yaw (k,)) for robots ``ids`` on their levels' bands."""

@@ -187,11 +187,11 @@ class LocomotionEnv:
         done_ids = np.flatnonzero(done)
         widen = self._widen_commands
         if len(done_ids) and (self.curriculum is not None or widen is not None):
-            episode_error = self._episode_means(done)["velocity_error"]
+            means = self._episode_means(done)
             if self.curriculum is not None:
-                self.curriculum.update(done_ids, fallen[done_ids], episode_error)
+                self.curriculum.update(done_ids, fallen[done_ids], means["velocity_error"], means["contact_error"])
             if widen is not None:
-                widen(episode_error)
+                widen(means["velocity_error"])
         log = self._episode_log(done, fallen)
         if len(done_ids):
             if widen is not None:
@@ -211,6 +211,27 @@ class LocomotionEnv:
         extras = {"time_outs": torch.as_tensor(timeouts & ~fallen, device=self.device), "log": log}
         return (self.observations, torch.as_tensor(reward, dtype=torch.float32, device=self.device),
                 torch.as_tensor(done, device=self.device), extras)
+
+    def curriculum_state(self) -> dict:
+        """The terrain levels and command reach, saved with a checkpoint so that a resumed run
+        goes on where it stood (empty without curricula)."""
+        state = {}
+        if self.curriculum is not None:
+            state["terrain"] = self.curriculum.state_dict()
+        if self._widen_commands is not None:
+            state["commands"] = self.commands.state_dict()
+        return state
+
+    def load_curriculum_state(self, state: dict) -> list[str]:
+        """Takes what ``curriculum_state`` saved; returns the names of the curricula it restored."""
+        restored = []
+        if self.curriculum is not None and "terrain" in state:
+            self.curriculum.load_state_dict(state["terrain"])
+            restored.append(f"terrain (mean level {self.curriculum.levels.mean():.2f})")
+        if self._widen_commands is not None and "commands" in state:
+            self.commands.load_state_dict(state["commands"])
+            restored.append(f"commands (reach {self.commands.reach:.2f})")
+        return restored
 
     # --- internals ------------------------------------------------------------------------------
     def _reset(self, ids: np.ndarray) -> None:

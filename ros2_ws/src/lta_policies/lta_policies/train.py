@@ -14,7 +14,7 @@ iterations, and at the end the deployment weights actor.pt (actor + normaliser, 
 lta_policies.ppo_config.load_actor) with provenance.json (command, seed, commit, samples, time).
 rsl_rl prints per-iteration progress (samples/s, collection and update time, reward terms, ETA).
 Ctrl-C or SIGTERM stops a run cleanly: it saves a checkpoint and exports actor.pt. --resume
-continues a run in its own directory from its newest checkpoint (after a crash, at most one save
+continues a run in its own directory from its newest checkpoint and its curricula' state (after a crash, at most one save
 interval is lost); --init-from starts a new run from a checkpoint's networks, normaliser and
 optimiser (fine-tuning after a change of reward or commands), or from deployment weights (a
 shipped policy such as lta_policies/data/pi_L_bio.pt: actor, normaliser and std; the critic
@@ -118,6 +118,28 @@ def stop_on_non_finite_loss(update):
             raise FloatingPointError(f"non-finite PPO loss(es): {', '.join(bad)}")
         return losses
     return checked_update
+
+
+def save_with_curricula(runner, env) -> None:
+    """Every checkpoint carries the env's curriculum state in rsl_rl's ``infos``, so a resumed run
+    keeps its terrain levels and command reach instead of starting them over."""
+    save = runner.save
+
+    def saving(path: str, infos: dict | None = None) -> None:
+        save(path, {**(infos or {}), "curricula": env.curriculum_state()})
+    runner.save = saving
+
+
+def restore_curricula(env, infos: dict | None, checkpoint: Path) -> None:
+    state = (infos or {}).get("curricula")
+    if state is None:
+        if env.curriculum_state():
+            print(f"[train] warning: {checkpoint.name} holds no curriculum state (saved before it was kept); "
+                  "the curricula start over", flush=True)
+        return
+    restored = env.load_curriculum_state(state)
+    if restored:
+        print(f"[train] curricula restored: {', '.join(restored)}", flush=True)
 
 
 def bf16_is_fast(device: str) -> bool:
@@ -250,6 +272,7 @@ def main(argv: list[str] | None = None) -> int:
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
                          experiment_name=f"lta_{args.policy}_{args.variant}", precision=args.precision,
                          symmetry=args.symmetry)
+    save_with_curricula(runner, env)
     start_iteration = 0
     if checkpoint is not None:
         if lead:
@@ -257,7 +280,9 @@ def main(argv: list[str] | None = None) -> int:
         if from_weights:
             load_deployed_actor(runner, checkpoint)
         else:
-            runner.load(str(checkpoint), map_location=device)
+            infos = runner.load(str(checkpoint), map_location=device)
+            if args.resume:
+                restore_curricula(env, infos, checkpoint)
             # The loaded optimiser state carries its own learning rate; the fixed schedule never resets it.
             for group in runner.alg.optimizer.param_groups:
                 group["lr"] = args.learning_rate

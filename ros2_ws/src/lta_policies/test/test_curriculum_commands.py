@@ -10,27 +10,30 @@ import torch
 
 from lta_bgs.gaits import NUM_GAITS, STAND, TROT
 from lta_policies.commands import WIDE_COMMANDS, CommandConfig, RandomCommands
-from lta_policies.curriculum import DEMOTE_ABOVE_ERROR, NUM_LEVELS, PROMOTE_BELOW_ERROR, TerrainCurriculum
+from lta_policies.curriculum import (DEMOTE_ABOVE_ERROR, NUM_LEVELS, PROMOTE_BELOW_CONTACT_ERROR, PROMOTE_BELOW_ERROR,
+                                    TerrainCurriculum)
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_sim.terrain import CURRICULUM_BAND_WIDTH, CURRICULUM_HALF_SIZE, curriculum_level_at
 
 
 def test_levels_rise_on_a_tracked_episode_fall_on_a_fall_or_lost_commands():
-    curriculum = TerrainCurriculum(6, np.random.default_rng(0), initial_max_level=0)
+    curriculum = TerrainCurriculum(7, np.random.default_rng(0), initial_max_level=0)
     assert (curriculum.levels == 0).all()
     curriculum.levels[:] = 3
-    ids = np.arange(6)
-    fell = np.array([False, False, False, False, True, True])
+    ids = np.arange(7)
+    fell = np.array([False, False, False, False, True, True, False])
     error = np.array([0.1, PROMOTE_BELOW_ERROR + 0.01, DEMOTE_ABOVE_ERROR - 0.01, DEMOTE_ABOVE_ERROR + 0.01,
-                      0.1, 0.9])
-    curriculum.update(ids, fell, error)
-    # Tracked: up; survived but loosely: stays; survived far off its command: down; fell: down.
-    assert curriculum.levels.tolist() == [4, 3, 3, 2, 2, 2]
+                      0.1, 0.9, 0.1])
+    contact = np.array([0.1, 0.1, 0.1, 0.1, 0.1, 0.1, PROMOTE_BELOW_CONTACT_ERROR + 0.01])
+    curriculum.update(ids, fell, error, contact)
+    # Tracked: up; survived but loosely: stays; survived far off its command: down; fell: down;
+    # tracked its command but off its gait's contacts: stays.
+    assert curriculum.levels.tolist() == [4, 3, 3, 2, 2, 2, 3]
     curriculum.levels[:] = 0
-    curriculum.update(ids, np.ones(6, dtype=bool), np.zeros(6))
-    assert curriculum.levels.tolist() == [0] * 6                     # no level below 0
+    curriculum.update(ids, np.ones(7, dtype=bool), np.zeros(7), np.zeros(7))
+    assert curriculum.levels.tolist() == [0] * 7                     # no level below 0
     curriculum.levels[:] = NUM_LEVELS - 1
-    curriculum.update(np.array([0, 1]), np.array([True, False]), np.array([0.1, 0.1]))
+    curriculum.update(np.array([0, 1]), np.array([True, False]), np.array([0.1, 0.1]), np.zeros(2))
     assert curriculum.levels[0] == NUM_LEVELS - 2
     assert 0 <= curriculum.levels[1] < NUM_LEVELS                    # mastered: a random level
     with pytest.raises(ValueError, match="initial_max_level"):
@@ -40,9 +43,33 @@ def test_levels_rise_on_a_tracked_episode_fall_on_a_fall_or_lost_commands():
 def test_mastering_the_top_level_sends_robots_across_all_levels():
     curriculum = TerrainCurriculum(4000, np.random.default_rng(1))
     curriculum.levels[:] = NUM_LEVELS - 1
-    curriculum.update(np.arange(4000), np.zeros(4000, dtype=bool), np.zeros(4000))
+    curriculum.update(np.arange(4000), np.zeros(4000, dtype=bool), np.zeros(4000), np.zeros(4000))
     counts = np.bincount(curriculum.levels, minlength=NUM_LEVELS)
     assert counts.min() > 0.6 * 4000 / NUM_LEVELS
+
+
+def test_the_curricula_state_survives_a_round_trip_and_is_checked():
+    curriculum = TerrainCurriculum(5, np.random.default_rng(3))
+    curriculum.levels[:] = [0, 2, 4, 6, 7]
+    other = TerrainCurriculum(5, np.random.default_rng(4))
+    other.load_state_dict(curriculum.state_dict())
+    assert other.levels.tolist() == [0, 2, 4, 6, 7]
+    bigger = TerrainCurriculum(50, np.random.default_rng(5))   # a resume with more robots
+    bigger.load_state_dict({"levels": [1, 5]})
+    assert set(bigger.levels.tolist()) == {1, 5}
+    for bad in ([], [NUM_LEVELS], [-1]):
+        with pytest.raises(ValueError, match="terrain curriculum state"):
+            other.load_state_dict({"levels": bad})
+    commands = RandomCommands(4, 0.01, np.random.default_rng(0), WIDE_COMMANDS)
+    commands.reach = 0.85
+    commands.widen(np.array([0.2, 0.1]))
+    restored = RandomCommands(4, 0.01, np.random.default_rng(1), WIDE_COMMANDS)
+    restored.load_state_dict(commands.state_dict())
+    assert restored.reach == 0.85
+    restored.widen(np.array([0.2, 0.1]))       # the half-counted generation completes: wider
+    assert restored.reach == pytest.approx(0.9)
+    with pytest.raises(ValueError, match="reach"):
+        restored.load_state_dict({"reach": 1.5, "ended": []})
 
 
 def test_robots_spawn_on_their_levels_band_facing_along_it():
@@ -55,17 +82,27 @@ def test_robots_spawn_on_their_levels_band_facing_along_it():
     assert np.all(np.abs(xy[:, 1] - centre) <= 1.0)
 
 
-def test_the_env_spawns_on_the_bands_and_logs_the_mean_level():
-    env = LocomotionEnv(LocomotionEnvConfig(num_envs=8, threads=1, terrain="curriculum", episode_seconds=0.05))
+def test_the_env_spawns_on_the_bands_judges_by_the_episode_means_and_logs_the_mean_level():
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=8, threads=1, terrain="curriculum", episode_seconds=0.3))
     levels = env.curriculum.levels.copy()
     assert levels.max() <= 3     # the first levels: flat up to h1-like
     np.testing.assert_array_equal(curriculum_level_at(env.truth.base_position[:, 1]), levels)
+    judged = []
+    update = env.curriculum.update
+    env.curriculum.update = lambda *args: (judged.append(args), update(*args))
     for _ in range(env.max_episode_length):
         _, _, done, extras = env.step(torch.zeros(8, 12))
     assert done.all() and extras["time_outs"].all()
-    # Every robot stood its (short) episode out at a zero command, tracking it: one level up,
-    # spawned on the new band.
-    np.testing.assert_array_equal(env.curriculum.levels, levels + 1)
+    ((ids, fell, velocity_error, contact_error),) = judged
+    # The curriculum judged every robot by its episode's means, those the log reports.
+    assert ids.tolist() == list(range(8)) and not fell.any()
+    assert extras["log"]["/episode/velocity_error"] == pytest.approx(velocity_error.mean())
+    assert extras["log"]["/episode/contact_error"] == pytest.approx(contact_error.mean())
+    up = (velocity_error < PROMOTE_BELOW_ERROR) & (contact_error < PROMOTE_BELOW_CONTACT_ERROR)
+    down = velocity_error > DEMOTE_ABOVE_ERROR
+    assert up.any() and (~up).any()   # zero actions: some robots keep their gait's contacts, some not
+    np.testing.assert_array_equal(env.curriculum.levels, np.clip(levels + up - down, 0, NUM_LEVELS - 1))
+    # Spawned on the new bands.
     np.testing.assert_array_equal(curriculum_level_at(env.truth.base_position[:, 1]), env.curriculum.levels)
     assert extras["log"]["/episode/terrain_level"] == pytest.approx(env.curriculum.levels.mean())
 

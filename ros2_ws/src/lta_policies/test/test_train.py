@@ -8,6 +8,7 @@ import sys
 import time
 
 import pytest
+import torch
 
 from lta_policies.train import checkpoint_iterations, main as train_main, make_runner
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
@@ -100,8 +101,6 @@ def test_curves_plot_runs_side_by_side(tmp_path, capsys):
 
 
 def test_training_starts_from_shipped_weights_and_holds_the_actor_while_the_critic_warms_up(tmp_path):
-    import torch
-
     from lta_policies import SHIPPED_LOCOMOTION_POLICY
     from lta_policies.ppo_config import load_actor
     from lta_policies.warm_start import freeze_actor, is_deployment_file, load_deployed_actor
@@ -150,6 +149,17 @@ def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, caps
     stages = lineage(run, session["end_iteration"], None)
     assert [s["run"] for s in stages] == [s["run"] for s in shipped] + [run.name]
     assert stages[-1]["recipe"] == "robust" and stages[-1]["samples"] == 2 * 64
+    # Its checkpoints carry the curricula; a resume goes on from them, not from the start.
+    checkpoint = run / f"model_{session['end_iteration']}.pt"
+    saved = torch.load(checkpoint, weights_only=False)["infos"]["curricula"]
+    assert len(saved["terrain"]["levels"]) == 8 and saved["commands"]["reach"] == 0.6
+    saved["terrain"]["levels"], saved["commands"]["reach"] = [5] * 8, 0.8
+    edited = torch.load(checkpoint, weights_only=False)
+    edited["infos"]["curricula"] = saved
+    torch.save(edited, checkpoint)
+    capsys.readouterr()
+    assert train_main([*SMALL, "--iterations", "1", "--resume", str(run)]) == 0
+    assert "curricula restored: terrain (mean level 5.00), commands (reach 0.80)" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         train_main([*SMALL, "--iterations", "2", "--critic-warmup", "2", "--runs-dir", str(tmp_path)])
 
