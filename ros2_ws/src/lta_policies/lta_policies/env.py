@@ -12,6 +12,7 @@ put the robots on any terrain.
 
 from __future__ import annotations
 
+import copy
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from lta_bgs.scheduler import GaitScheduler
+from lta_bgs.scheduler import GaitOutput, GaitScheduler
 from lta_estimator.estimator import EstimatedState, StateEstimator
 from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
@@ -114,6 +115,52 @@ def truth_state(sensor: SensorData, truth: GroundTruth) -> EstimatedState:
     )
 
 
+@dataclass(frozen=True)
+class StepRecord:
+    """One control tick of N robots as the step left it, before any robot was reset: a robot that
+    fell shows its fall, not its respawn. The env's reward is a function of it alone, and the
+    evaluation protocols read nothing else. Arrays are the record's own (later steps do not
+    change them); the first axis is N."""
+
+    time: np.ndarray             # (N,) [s] since the robot's episode began
+    action: np.ndarray           # (N, 12) π_L's output a this tick
+    last_action: np.ndarray      # (N, 12) the tick before's (0 after a reset)
+    sensor: SensorData           # sigma, noise-free
+    truth: GroundTruth           # the simulator's state after the physics step
+    state: EstimatedState        # s, what π_L observes (the estimator's, or truth for no_se)
+    reference: GaitOutput        # the BGS output β_L of this tick
+    v_cmd: np.ndarray            # (N, 3) [v_x, v_y, ω_z]: the command π_L observes and is paid for
+    gait: np.ndarray             # (N,) commanded gait Γ
+    jerk: np.ndarray             # (N, 12) q''' from the last three joint velocities [rad/s^3]
+    fresh: np.ndarray            # (N,) True in an episode's first ticks: no jerk history yet
+    fallen: np.ndarray           # (N,) the episode ended in a fall this tick
+    time_outs: np.ndarray        # (N,) the episode ran out its time this tick without a fall
+
+
+def locomotion_reward(step: StepRecord, cfg: LocomotionEnvConfig,
+                      dt: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """r_L of one tick (Methods "Locomotion Policy") from its record and the config's weights;
+    returns the reward and its terms, with the unweighted contact and velocity errors."""
+    w, truth, ref, sensor = cfg.weights, step.truth, step.reference, step.sensor
+    feet_ref = np.stack([ref.p_x, ref.p_y, ref.p_z], axis=-1)
+    v_planar = np.concatenate([truth.base_linear_velocity_body[:, :2], truth.base_angular_velocity[:, 2:3]], axis=1)
+    terms = {
+        "efficiency": rewards.efficiency(step.jerk, sensor.tau, step.action, step.last_action, w),
+        "velocity": rewards.velocity_tracking(v_planar, step.v_cmd, w.velocity_scale),
+        "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet_in_yaw_frame(truth), feet_ref),
+        "stability": rewards.stability(
+            truth.foot_velocity, ref.contact_ref, truth.base_angular_velocity[:, :2],
+            stability_error(truth.gravity_body), truth.base_height - cfg.target_height, sensor.q[:, HIP_JOINTS]),
+    }
+    terms["efficiency"] = np.where(step.fresh, 0.0, terms["efficiency"])
+    weights = {"efficiency": w.efficiency, "velocity": w.velocity, "gait": w.gait, "stability": w.stability}
+    reward = sum(weights[k] * v for k, v in terms.items()) * dt - w.fall_penalty * truth.fallen
+    terms["contact_error"] = contact_error(truth.foot_contact, ref.contact_ref)
+    terms["velocity_error"] = velocity_error(truth.base_linear_velocity_body, truth.base_angular_velocity[:, 2],
+                                             step.v_cmd)
+    return reward, terms
+
+
 class LocomotionEnv:
     """rsl_rl VecEnv (v5) for π_L. Observation groups: "policy" (o_L) and "privileged"."""
 
@@ -151,6 +198,7 @@ class LocomotionEnv:
         self.q_dot_history = np.zeros((2, n, C.NUM_JOINTS))
         self.episode_sums: dict[str, np.ndarray] = defaultdict(lambda: np.zeros(n))
         self.timing: dict[str, float] = defaultdict(float)
+        self.last_step: StepRecord | None = None   # after the first step: that step's record
         self._reset(np.arange(n))
         self.state = self._estimate()
         self.reference = self._schedule()
@@ -175,14 +223,14 @@ class LocomotionEnv:
         t3 = time.perf_counter()
         self.reference = self._schedule()
         t4 = time.perf_counter()
-        reward, terms = self._reward()
+        record = self._record()
+        reward, terms = locomotion_reward(record, self.cfg, self.dt)
         bad_terms = [name for name, value in terms.items() if not np.isfinite(value).all()]
         if bad_terms:
             raise FloatingPointError(f"non-finite reward term(s): {', '.join(bad_terms)}")
         for name, value in terms.items():
             self.episode_sums[name] += value
-        timeouts = self.episode_length_buf.numpy() >= self.max_episode_length
-        fallen = self.truth.fallen
+        fallen, timeouts = record.fallen, record.time_outs
         done = timeouts | fallen
         done_ids = np.flatnonzero(done)
         widen = self._widen_commands
@@ -193,6 +241,8 @@ class LocomotionEnv:
             if widen is not None:
                 widen(means["velocity_error"])
         log = self._episode_log(done, fallen)
+        # Resets change the env's arrays in place; the record keeps the tick as it ended.
+        self.last_step = copy.deepcopy(record) if len(done_ids) else record
         if len(done_ids):
             if widen is not None:
                 log["/episode/command_reach"] = float(self.commands.reach)
@@ -208,7 +258,7 @@ class LocomotionEnv:
         for key, dt in (("policy_io", t1 - t0), ("physics", t2 - t1), ("estimator", t3 - t2),
                         ("scheduler", t4 - t3), ("reward_obs", t5 - t4)):
             self.timing[key] += dt
-        extras = {"time_outs": torch.as_tensor(timeouts & ~fallen, device=self.device), "log": log}
+        extras = {"time_outs": torch.as_tensor(timeouts, device=self.device), "log": log}
         return (self.observations, torch.as_tensor(reward, dtype=torch.float32, device=self.device),
                 torch.as_tensor(done, device=self.device), extras)
 
@@ -232,6 +282,10 @@ class LocomotionEnv:
             self.commands.load_state_dict(state["commands"])
             restored.append(f"commands (reach {self.commands.reach:.2f})")
         return restored
+
+    def close(self) -> None:
+        """Frees the simulator's worker threads and models."""
+        self.backend.close()
 
     # --- internals ------------------------------------------------------------------------------
     def _reset(self, ids: np.ndarray) -> None:
@@ -286,33 +340,19 @@ class LocomotionEnv:
         return TensorDict({"policy": as_tensor(policy_obs),
                            "privileged": as_tensor(privileged)}, batch_size=[self.num_envs])
 
-    def _reward(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        w, truth, ref, sensor = self.cfg.weights, self.truth, self.reference, self.sensor
-        q_dot = sensor.q_dot
+    def _record(self) -> StepRecord:
+        """This tick's record; advances the joint-velocity history that the jerk needs."""
+        q_dot = self.sensor.q_dot
         jerk = (q_dot - 2 * self.q_dot_history[1] + self.q_dot_history[0]) / self.dt ** 2
         self.q_dot_history = np.stack([self.q_dot_history[1], q_dot])
-        feet = feet_in_yaw_frame(truth)
-        feet_ref = np.stack([ref.p_x, ref.p_y, ref.p_z], axis=-1)
-        v_planar = np.concatenate([truth.base_linear_velocity_body[:, :2],
-                                   truth.base_angular_velocity[:, 2:3]], axis=1)
-        terms = {
-            "efficiency": rewards.efficiency(jerk, sensor.tau, self.action, self.last_action, w),
-            "velocity": rewards.velocity_tracking(v_planar, self.v_cmd, w.velocity_scale),
-            "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet, feet_ref),
-            "stability": rewards.stability(
-                truth.foot_velocity, ref.contact_ref, truth.base_angular_velocity[:, :2],
-                stability_error(truth.gravity_body),
-                truth.base_height - self.cfg.target_height, sensor.q[:, HIP_JOINTS]),
-        }
-        # The first ticks after a reset have no jerk history: no efficiency penalty there.
-        fresh = self.episode_length_buf.numpy() <= 2
-        terms["efficiency"] = np.where(fresh, 0.0, terms["efficiency"])
-        weights = {"efficiency": w.efficiency, "velocity": w.velocity, "gait": w.gait, "stability": w.stability}
-        reward = sum(weights[k] * v for k, v in terms.items()) * self.dt - w.fall_penalty * truth.fallen
-        terms["contact_error"] = contact_error(truth.foot_contact, ref.contact_ref)
-        terms["velocity_error"] = velocity_error(truth.base_linear_velocity_body,
-                                                 truth.base_angular_velocity[:, 2], self.v_cmd)
-        return reward, terms
+        length = self.episode_length_buf.numpy()
+        fallen = self.truth.fallen
+        return StepRecord(
+            time=self.time.copy(), action=self.action.copy(), last_action=self.last_action.copy(),
+            sensor=self.sensor, truth=self.truth, state=self.state, reference=self.reference,
+            v_cmd=np.array(self.v_cmd, dtype=float), gait=np.array(self.gait), jerk=jerk,
+            fresh=length <= 2,   # the first ticks after a reset have no jerk history
+            fallen=fallen, time_outs=(length >= self.max_episode_length) & ~fallen)
 
     def _episode_means(self, done: np.ndarray) -> dict[str, np.ndarray]:
         """Each finished robot's per-tick mean of every episode sum."""

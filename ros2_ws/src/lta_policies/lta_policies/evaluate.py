@@ -60,16 +60,17 @@ def evaluate(actor_path: Path, variant: str, robots_per_gait: int, seconds: floa
     with torch.inference_mode():
         for _ in range(steps):
             obs, _, done, extras = env.step(actor(obs["policy"]))
-            truth, state, ref = env.truth, env.state, env.reference
-            live = env.time >= WARMUP_S
+            step = env.last_step
+            truth, state, ref = step.truth, step.state, step.reference
+            live = step.time >= WARMUP_S
             fell = done.numpy() & ~extras["time_outs"].numpy()
             sums["falls"] += fell
             live &= ~fell
             sums["ticks"] += live
             sums["contact_match"] += live * (1 - contact_error(truth.foot_contact, ref.contact_ref))
             sums["vel_err"] += live * velocity_error(truth.base_linear_velocity_body,
-                                                     truth.base_angular_velocity[:, 2], env.v_cmd)
-            sums["vx_err"] += live * np.abs(truth.base_linear_velocity_body[:, 0] - env.v_cmd[:, 0])
+                                                     truth.base_angular_velocity[:, 2], step.v_cmd)
+            sums["vx_err"] += live * np.abs(truth.base_linear_velocity_body[:, 0] - step.v_cmd[:, 0])
             sums["est_v_sq"] += live * np.square(state.v_body - truth.base_linear_velocity_body).sum(-1)
             on_ground = live & truth.foot_contact.any(axis=1)
             sums["est_z_sq"] += on_ground * np.square(state.base_height - truth.base_height)
@@ -77,7 +78,7 @@ def evaluate(actor_path: Path, variant: str, robots_per_gait: int, seconds: floa
             cos_tilt = np.clip((state.gravity_body * truth.gravity_body).sum(-1), -1.0, 1.0)
             sums["est_tilt"] += live * np.degrees(np.arccos(cos_tilt))
             sums["est_contact"] += live * (state.contact == truth.foot_contact).mean(-1)
-    env.backend.close()
+    env.close()
 
     def per_gait(key: str, g: int, denominator: str = "ticks") -> float:
         mask = gait == g

@@ -59,28 +59,28 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
     obs = env.get_observations()
     with torch.inference_mode():
         for _ in range(int(round(TRIAL_S / env.dt))):
-            commanded = env.gait.copy()  # a fallen robot is reset within the step: keep its gait
-            obs, _, done, extras = env.step(actor(obs["policy"]))
-            fell = done.numpy() & ~extras["time_outs"].numpy() & ~failed
+            obs, _, _, _ = env.step(actor(obs["policy"]))
+            step = env.last_step   # the tick as it ended: a fallen robot before its reset
+            fell = step.fallen & ~failed
             failed |= fell
             for g in MOVING_GAITS:
-                per_gait[g]["falls"] += int((fell & (commanded == g)).sum())
-            live = (env.time >= WARMUP_S) & ~failed
-            truth = env.truth
+                per_gait[g]["falls"] += int((fell & (step.gait == g)).sum())
+            live = (step.time >= WARMUP_S) & ~failed
+            truth = step.truth
             actual = np.concatenate([truth.base_linear_velocity_body, truth.base_angular_velocity], axis=1)
             target = np.zeros((n, 6))
             target[:, 0], target[:, 5] = v_cmd[:, 0], v_cmd[:, 2]
             err = np.abs(actual - target)
-            mismatch = contact_error(truth.foot_contact, env.reference.contact_ref)
+            mismatch = contact_error(truth.foot_contact, step.reference.contact_ref)
             abs_err += live[:, None] * err
             contact_mismatch += live * mismatch
             ticks += live
             for g in MOVING_GAITS:
-                mask = live & (env.gait == g)
+                mask = live & (step.gait == g)
                 per_gait[g]["contact"] += mismatch[mask].sum()
                 per_gait[g]["velocity"] += (err[mask][:, [0, 1, 5]]).sum(axis=1).sum()
                 per_gait[g]["ticks"] += int(mask.sum())
-    env.backend.close()
+    env.close()
     mean_err = abs_err / np.maximum(ticks, 1)[:, None]
     rows = []
     for i, (vx, yaw, _) in enumerate(trials):

@@ -127,14 +127,15 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
     out = {k: [] for k in keys}
     work = ExternalWork(n)
     fell_at = np.full(n, steps)
-    last_phase = env.reference.phase[:, 0].copy()
+    last_phase = np.zeros(n)
     obs = env.get_observations()
     with torch.inference_mode():
         for k in range(steps):
             obs, _, done, extras = env.step(actor(obs["policy"]))
             fell = done.numpy() & ~extras["time_outs"].numpy()
             fell_at = np.where(fell & (fell_at == steps), k, fell_at)
-            truth, sensor, ref, v_cmd = env.truth, env.sensor, env.reference, env.v_cmd
+            step = env.last_step
+            truth, sensor, ref, v_cmd = step.truth, step.sensor, step.reference, step.v_cmd
             kinetic, potential = mechanical_energy(C.TOTAL_MASS, C.TRUNK_INERTIA, truth.base_linear_velocity,
                                                    truth.base_angular_velocity, truth.base_height)
             restart = ref.phase[:, 0] < last_phase   # the leading leg's phase wrapped
@@ -151,7 +152,7 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
             out["tilt"].append(roll_pitch(truth.base_quaternion))
             out["foot_height"].append(truth.foot_position[..., 2] - truth.foot_ground_height - C.FOOT_RADIUS)
             out["base_x"].append(truth.base_position[:, 0].copy())
-    env.backend.close()
+    env.close()
     arrays = {k: np.stack(v, axis=1) for k, v in out.items()}
     return Replay(t=env.dt * np.arange(1, steps + 1), fell_at=fell_at, **arrays)
 

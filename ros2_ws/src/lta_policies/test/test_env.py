@@ -154,3 +154,40 @@ def test_a_non_finite_observation_names_its_term_and_robots():
 
     with pytest.raises(FloatingPointError, match="non-finite observation term.*v_cmd"):
         LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1), commands=NaNCommands())
+
+
+def test_the_step_record_keeps_a_fall_as_it_ended_and_the_reward_is_a_function_of_it():
+    import copy
+
+    from lta_policies.env import locomotion_reward
+
+    cfg = LocomotionEnvConfig(num_envs=3, threads=1, seed=4)
+    env = LocomotionEnv(cfg)
+    # Joint targets at their limits: the robots collapse within a second.
+    records, rewards = [], []
+    for _ in range(150):
+        _, reward, done, _ = env.step(torch.full((3, 12), -3.0))
+        records.append(copy.deepcopy(env.last_step))
+        rewards.append(reward.numpy())
+        if done.any():
+            break
+    step = env.last_step
+    assert step.fallen.any() and not step.time_outs.any()
+    fell = np.flatnonzero(step.fallen)
+    # The record shows the fall; the env already holds the respawned robot.
+    assert (step.truth.base_height[fell] < 0.2).all() and (step.time[fell] > 0).all()
+    assert (env.truth.base_height[fell] > 0.25).all() and (env.time[fell] == 0).all()
+    # Later steps change neither the record nor what the reward of it is.
+    saved = copy.deepcopy(step)
+    env.step(torch.zeros(3, 12))
+    for field in ("time", "action", "v_cmd", "gait", "jerk"):
+        np.testing.assert_array_equal(getattr(step, field), getattr(saved, field))
+    np.testing.assert_array_equal(step.truth.base_height, saved.truth.base_height)
+    np.testing.assert_array_equal(step.reference.p_x, saved.reference.p_x)
+    for record, paid in zip(records, rewards):
+        reward, terms = locomotion_reward(record, cfg, env.dt)
+        np.testing.assert_allclose(reward, paid, rtol=1e-6)   # float32 on the env's side
+    # The fall penalty is in it, once: the falling tick is paid at least fall_penalty less.
+    reward, _ = locomotion_reward(step, cfg, env.dt)
+    assert (reward[fell] < -cfg.weights.fall_penalty + 15 * env.dt).all()
+    env.close()
