@@ -112,7 +112,8 @@ class RandomTerrainLevels(TerrainCurriculum):
         self.rng, self.max_level = rng, max_level
         self.levels = np.array(levels)
 
-    def update(self, ids: np.ndarray, fell: np.ndarray, velocity_error: np.ndarray) -> None:
+    def update(self, ids: np.ndarray, *episode_record) -> None:
+        """Robots ``ids`` finished an episode; how it went (falls, errors) does not matter here."""
         self.levels[ids] = self.rng.integers(0, self.max_level + 1, len(ids))
 
 
@@ -140,20 +141,6 @@ class GaitEnvConfig:
             raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
 
 
-class _RewardInputs:
-    """What LocomotionEnv.step computed its reward from: this tick's sensors, truth, reference and
-    command, taken before a finished robot is reset (after it, env.truth holds the new spawn)."""
-
-    def __init__(self, loco: LocomotionEnv) -> None:
-        original = loco._reward
-
-        def tapped():
-            self.sensor, self.truth, self.reference, self.v_cmd = loco.sensor, loco.truth, loco.reference, loco.v_cmd
-            return original()
-
-        loco._reward = tapped
-
-
 class GaitEnv:
     """rsl_rl VecEnv (v5) for π_G. Observation groups: "policy" (o_G) and "privileged".
 
@@ -178,7 +165,6 @@ class GaitEnv:
             # on levels drawn over the whole range.
             self.loco.curriculum = RandomTerrainLevels(self.loco.curriculum.levels,
                                                        np.random.default_rng([cfg.seed, 3]), cfg.max_terrain_level)
-        self._inputs = _RewardInputs(self.loco)
         self.dt = self.loco.dt * self.ratio
         self.max_episode_length = int(np.ceil(self.loco.max_episode_length / self.ratio))
         self.work = ExternalWork(n)
@@ -260,9 +246,10 @@ class GaitEnv:
 
     # --- internals ------------------------------------------------------------------------------
     def _tick_metrics(self) -> dict[str, np.ndarray]:
-        """This control tick's velocity kernel and metrics, from before any reset."""
-        src = self._inputs
-        sensor, truth, ref, v_cmd = src.sensor, src.truth, src.reference, src.v_cmd
+        """This control tick's velocity kernel and metrics, from its record (taken before any reset:
+        a robot that fell is judged on its fall, not on its respawn)."""
+        record = self.loco.last_step
+        sensor, truth, ref, v_cmd = record.sensor, record.truth, record.reference, record.v_cmd
         kinetic, potential = mechanical_energy(C.TOTAL_MASS, C.TRUNK_INERTIA, truth.base_linear_velocity,
                                                truth.base_angular_velocity, truth.base_height)
         restart = ref.phase[:, 0] < self.last_phase      # the leading leg's phase wrapped: a new cycle
@@ -339,7 +326,7 @@ def evaluate_gait_policy(actor, cfg: GaitEnvConfig, seconds: float) -> dict:
             reward_sum += float(reward.mean()) / env.dt
             for name, value in env.last_metrics.items():
                 metric_values[name].append(value)
-    env.loco.backend.close()
+    env.loco.close()
     means = {}
     for name, values in metric_values.items():
         stacked = np.stack(values)

@@ -10,6 +10,12 @@ command and the evaluation figures. A run started with ``train --init-from`` is 
 the run it came from (or to the shipped weights it started from, and their own stages): the JSON lists every stage (run, iterations, command, commit, wall time) and
 sums samples and wall time over them. ``--fig3a DIR`` also runs the Figure 3a study into DIR and
 records its per-terrain summary.
+
+A π_G run (``train gait``, its config.json says "policy": "gait") ships the same way, by default as
+lta_policies/data/pi_G_<variant>.pt: the actor (o_G -> 8 logits, the gait is their argmax),
+checked with ``load_gait_policy``, and a JSON with the stages, the frozen π_L (file and sha256) and
+a short check of the deterministic π_G on flat ground and h2 (gait usage, falls, stand share at
+zero command, the four metrics, r_G).
 """
 
 from __future__ import annotations
@@ -95,13 +101,15 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_dir", type=Path, help="a training run directory (runs/locomotion_bio_...)")
     parser.add_argument("--checkpoint", type=Path, help="checkpoint to ship (default: the newest in RUN_DIR)")
-    parser.add_argument("--name", default="pi_L_bio", help="file name in lta_policies/data (default: pi_L_bio)")
+    parser.add_argument("--name", help="file name in lta_policies/data (default: pi_L_bio; for a π_G run pi_G_<variant>)")
     parser.add_argument("--out-dir", type=Path, default=DATA_DIR, help="where to write (default: lta_policies/data)")
     parser.add_argument("--command", help="the training command of the first stage, when its run has no provenance.json")
     parser.add_argument("--fig3a", type=Path, metavar="DIR",
                         help="also run the Figure 3a study (all terrains) and write its CSV and table into DIR")
     parser.add_argument("--robots-per-gait", type=int, default=8, help="evaluation robots per gait (default: 8)")
     parser.add_argument("--seconds", type=float, default=10.0, help="evaluation length (default: 10 s)")
+    parser.add_argument("--robots", type=int, default=16, help="π_G only: robots per evaluation terrain (default: 16)")
+    parser.add_argument("--threads", type=int, default=2, help="MuJoCo threads of the evaluation (default: 2)")
     args = parser.parse_args(argv)
 
     config_path = args.run_dir / "config.json"
@@ -113,6 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     if checkpoint is None:
         parser.error(f"no checkpoint to ship in {args.run_dir}")
     config = json.loads(config_path.read_text())
+    if config.get("policy") == "gait":
+        return ship_gait(args, config, checkpoint)
+    args.name = args.name or "pi_L_bio"
     env_cfg = config["env"]
     blob = torch.load(checkpoint, map_location="cpu", weights_only=True)
     iteration = int(blob["iter"])
@@ -123,14 +134,14 @@ def main(argv: list[str] | None = None) -> int:
     args.out_dir.mkdir(parents=True, exist_ok=True)
     weights = args.out_dir / f"{args.name}.pt"
     export_actor(blob, weights)
-    result = evaluate(weights, env_cfg["variant"], args.robots_per_gait, args.seconds, seed=123, threads=2)
+    result = evaluate(weights, env_cfg["variant"], args.robots_per_gait, args.seconds, seed=123, threads=args.threads)
     print(format_result(result))
     fig3a = None
     if args.fig3a:
         from lta_policies.evaluate import actor_from_file
         from lta_policies.fig3a import run_protocol, summary
 
-        rows = run_protocol(actor_from_file(weights), env_cfg["variant"], args.fig3a, seed=123, threads=2)[1]
+        rows = run_protocol(actor_from_file(weights), env_cfg["variant"], args.fig3a, seed=123, threads=args.threads)[1]
         fig3a = {"command": f"python -m lta_policies.evaluate locomotion --policy {weights.name} --protocol fig3a "
                             f"--variant {env_cfg['variant']} --seed 123", "terrains": summary(rows)}
     record = {
@@ -153,6 +164,54 @@ def main(argv: list[str] | None = None) -> int:
     }
     (args.out_dir / f"{args.name}.json").write_text(json.dumps(record, indent=2))
     print(f"[ship] {weights} ({weights.stat().st_size / 1e6:.2f} MB) and {args.name}.json written")
+    return 0
+
+
+GAIT_CHECK_TERRAINS = ("flat", "h2")   # Figure 4's terrains
+
+
+def ship_gait(args: argparse.Namespace, config: dict, checkpoint: Path) -> int:
+    """Ship a π_G checkpoint: deployment weights, checked, and a provenance record with a short
+    evaluation of the deterministic policy."""
+    from lta_policies.fig3a import NOMINAL
+    from lta_policies.gait_env import GaitCommandConfig, GaitEnvConfig, evaluate_gait_policy
+    from lta_policies.gait_observation import GAIT_OBS_DIM, load_gait_policy
+    from lta_policies.gait_rewards import GaitRewardConfig
+    from lta_policies.train_gait import file_sha256
+
+    settings = config["settings"]
+    name = args.name or f"pi_G_{settings['variant']}"
+    blob = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    iteration = int(blob["iter"])
+    stages = lineage(args.run_dir, iteration, args.command)
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    weights = args.out_dir / f"{name}.pt"
+    export_actor(blob, weights, obs_groups=["policy"])
+    actor = load_gait_policy(weights)
+    locomotion_policy = Path(settings["locomotion_policy"])
+    evaluation = {}
+    for terrain in GAIT_CHECK_TERRAINS:
+        cfg = GaitEnvConfig(num_envs=args.robots, threads=args.threads, seed=123, terrain=terrain,
+                            policy_ratio=settings["policy_ratio"], locomotion_policy=str(locomotion_policy),
+                            commands=GaitCommandConfig(vx_range=(0.0, settings["max_speed"])),
+                            randomization=NOMINAL, rewards=GaitRewardConfig(variant=settings["variant"]))
+        evaluation[terrain] = evaluate_gait_policy(actor, cfg, args.seconds)
+        print(f"[ship] {terrain}: {json.dumps(evaluation[terrain])}")
+    record = {
+        "weights": weights.name, "policy": "gait", "variant": settings["variant"],
+        "observation_dim": GAIT_OBS_DIM, "outputs": "8 logits; the gait is their argmax",
+        "run": args.run_dir.name, "checkpoint": checkpoint.name, "iteration": iteration,
+        "samples": sum(stage["samples"] for stage in stages),
+        "wall_time_s": round(sum(stage["wall_time_s"] for stage in stages), 1),
+        "seed": config["env"]["seed"], "commit": stages[-1]["commit"], "command": stages[-1]["command"],
+        "stages": stages, "settings": settings,
+        "locomotion_policy": {"file": locomotion_policy.name, "sha256": file_sha256(locomotion_policy)},
+        "machine": f"{config['env']['threads']} MuJoCo threads, torch device {config['env']['device']}",
+        "evaluation": {"robots": args.robots, "seconds": args.seconds, "seed": 123, "randomisation": "none",
+                       "terrains": evaluation},
+    }
+    (args.out_dir / f"{name}.json").write_text(json.dumps(record, indent=2))
+    print(f"[ship] {weights} ({weights.stat().st_size / 1e6:.2f} MB) and {name}.json written")
     return 0
 
 

@@ -4,6 +4,9 @@
         [--envs N] [--threads N] [--device cpu|cuda] [--precision fp32|bf16] [--iterations K]
         [--resume RUN_DIR | --init-from CKPT_OR_WEIGHTS [--critic-warmup K]] [--seed S]
 
+    python -m lta_policies.train gait --variant {uni,cot,tau,wext,cerr} ...   (π_G: see
+        ``python -m lta_policies.train gait --help`` and lta_policies.train_gait)
+
 Recipes: "flat" is the paper's: flat ground, Supplementary Table 4's commands (v_x 0-1.5 m/s,
 no v_y). "robust" (ours) adds a terrain curriculum (lta_policies.curriculum) and per-gait command
 ranges up to 2.5 m/s with v_y (commands.WIDE_COMMANDS).
@@ -152,7 +155,8 @@ def bf16_is_fast(device: str) -> bool:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m lta_policies.train", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("policy", choices=["locomotion"], help="which policy: locomotion = π_L")
+    parser.add_argument("policy", choices=["locomotion", "gait"],
+                        help="which policy: locomotion = π_L; gait = π_G (its own options: train gait --help)")
     parser.add_argument("--variant", choices=VARIANTS, default="bio",
                         help="bio: the paper's π_L; no_beta: without β_L in the observation; "
                              "no_se: simulator truth instead of the estimator (default: bio)")
@@ -222,8 +226,15 @@ def stop_on_sigterm() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    given = sys.argv[1:] if argv is None else list(argv)
+    if given[:1] == ["gait"]:   # π_G has its own options (lta_policies.train_gait)
+        from lta_policies.train_gait import main as train_gait
+
+        return train_gait(given[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.policy == "gait":
+        parser.error("π_G's options follow the word gait: python -m lta_policies.train gait [options]")
     if args.envs < 1 or args.steps < 1 or args.iterations < 1 or args.threads < 1 or args.save_interval < 1:
         parser.error("--envs, --steps, --iterations, --threads and --save-interval must be >= 1")
     if not args.learning_rate > 0:
