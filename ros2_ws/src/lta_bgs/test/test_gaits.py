@@ -48,3 +48,18 @@ def test_parse_gait():
     assert gaits.parse_gait("unnatural") == gaits.LIMP      # Table S2's name for limp
     with pytest.raises(ValueError, match="unknown gait 'gallop'.*trot"):
         gaits.parse_gait("gallop")
+
+
+def test_an_unknown_gait_name_lists_the_known_ones():
+    with pytest.raises(ValueError) as error:
+        gaits.parse_gait("gallop")
+    assert str(error.value) == ("unknown gait 'gallop'; known gaits: "
+                                "stand, trot, run, bound, pronk, limp, amble, hop")
+
+
+def test_frozen_makes_read_only_float_arrays():
+    # PERIOD, DUTY and OFFSETS are built with it at import; checked here on fresh values.
+    array = gaits._frozen([[1, 2], [3, 4]])
+    assert array.dtype == np.float64 and not array.flags.writeable
+    np.testing.assert_array_equal(array, [[1.0, 2.0], [3.0, 4.0]])
+    assert gaits.PERIOD.dtype == gaits.DUTY.dtype == gaits.OFFSETS.dtype == np.float64

@@ -1,11 +1,13 @@
 """The batched scheduler: contact schedules, transitions, footholds, batching, validation."""
 
+import re
+
 import numpy as np
 import pytest
 from lta_sim import constants
 
 from lta_bgs import gaits
-from lta_bgs.footholds import NOMINAL_FOOT_XY, raibert_offset
+from lta_bgs.footholds import NOMINAL_FOOT_XY, raibert_offset, smoothstep, swing_height
 from lta_bgs.gaits import AMBLE, BOUND, DUTY, NUM_GAITS, OFFSETS, PERIOD, RUN, STAND, TROT
 from lta_bgs.scheduler import BGSParams, GaitScheduler
 
@@ -389,3 +391,213 @@ def test_a_masked_step_advances_only_the_active_robots():
         c = twin.step(v, gaits_, v, np.zeros((n, 3)), Z_NOM)
     np.testing.assert_array_equal(a.beta_L[~active], b.beta_L[~active])
     np.testing.assert_array_equal(a.beta_L[active], c.beta_L[active])
+
+
+# --- parameters and shapes --------------------------------------------------------------------
+
+def test_params_accept_their_boundary_values():
+    BGSParams(max_command=(1.0, 0.0, 1.0))                   # a zero limit holds that axis at 0
+    BGSParams(swing_apex=0.0)                                # no lift at all
+    BGSParams(swing_apex=0.1, swing_height_limit=0.1)        # apex at the limit
+
+
+@pytest.mark.parametrize("name", ["raibert_gain", "foothold_limit_x", "foothold_limit_y",
+                                  "swing_height_limit", "leg_length", "stand_entry_speed"])
+def test_params_that_must_be_positive_reject_zero(name):
+    with pytest.raises(ValueError, match=rf"^{name} must be positive, got 0.0$"):
+        BGSParams(**{name: 0.0})
+
+
+def test_scheduler_needs_a_robot_and_a_positive_dt():
+    for num_envs, dt in [(0, DT), (1, 0.0), (1, -DT)]:
+        with pytest.raises(ValueError, match=rf"need num_envs >= 1 and dt > 0, got {num_envs}, {dt}"):
+            GaitScheduler(num_envs, dt)
+    with pytest.raises(ValueError, match=r"valid ids are 0\.\.7$"):
+        GaitScheduler(1, DT).reset(gait=-1)
+
+
+@pytest.mark.parametrize("bad", ["v_cmd", "gait_request", "v_body", "omega_body", "base_height"])
+def test_a_wrongly_shaped_input_is_named_with_its_shapes(bad):
+    n = 2
+    good = {"v_cmd": np.zeros((n, 3)), "gait_request": np.full(n, TROT), "v_body": np.zeros((n, 3)),
+            "omega_body": np.zeros((n, 3)), "base_height": np.full(n, Z_NOM)}
+    expected = (n, 3) if good[bad].ndim == 2 else (n,)
+    good[bad] = np.zeros((3, 4))
+    with pytest.raises(ValueError, match=rf"^{bad} has shape \(3, 4\), expected {re.escape(str(expected))}$"):
+        GaitScheduler(n, DT).step(**good)
+
+
+# --- braking, transitions, blending -----------------------------------------------------------
+
+def test_stand_entry_counts_only_the_planar_speed_and_allows_the_limit_itself():
+    limit = BGSParams().stand_entry_speed
+    for v_body in [(0.0, 0.0, 2.0),          # falling or jumping: vertical speed is not "moving"
+                   (limit, 0.0, 0.0)]:       # exactly at the limit: slow enough
+        scheduler = GaitScheduler(1, DT)
+        scheduler.reset(gait=TROT)
+        out = step(scheduler, STAND, v_body=v_body)
+        assert out.target_gait[0] == STAND and out.in_transition[0]
+
+
+def test_a_turn_in_place_does_not_shorten_a_transition():
+    # The Froude number uses the planar speed only: wz = 1 rad/s is Fr = 0, B = 35, 13 ticks.
+    scheduler = GaitScheduler(1, DT)
+    scheduler.reset(gait=TROT)
+    ticks = 0
+    while step(scheduler, RUN, (0.0, 0.0, 1.0)).in_transition[0]:
+        ticks += 1
+    assert ticks == 13
+
+
+def test_transition_plan_at_froude_two_is_a_single_tick():
+    # B = round(exp(-4) * 35) = round(0.64) = 1, and delta = 2.78 is clipped to B.
+    length, delta = GaitScheduler(1, DT).transition_plan(TROT, RUN, [speed_for_froude(2.0), 0.0])
+    assert length == 1.0 and delta == 1.0
+    length, delta = GaitScheduler(1, DT).transition_plan(RUN, TROT, [speed_for_froude(0.5), 0.0])
+    assert length == 13.0 and np.isclose(delta, 1 + 9 / 16)
+
+
+def test_progress_is_zero_once_a_transition_has_ended():
+    scheduler = GaitScheduler(1, DT)
+    scheduler.reset(gait=TROT)
+    outs = [step(scheduler, RUN) for _ in range(20)]
+    kappa = [bool(o.in_transition[0]) for o in outs]
+    assert kappa == [True] * 13 + [False] * 7
+    assert outs[12].transition_progress[0] == 1.0
+    assert all(o.transition_progress[0] == 0.0 for o in outs[13:])
+
+
+@pytest.mark.parametrize("g0, g1", [(TROT, BOUND), (AMBLE, TROT), (TROT, RUN), (BOUND, AMBLE)])
+def test_contact_and_swing_height_follow_the_blended_duty_factor(g0, g1):
+    # Supplementary Section 5: stance while phi_i < d, with d blended linearly by the progress w.
+    params = BGSParams()
+    scheduler = GaitScheduler(1, DT, params)
+    scheduler.reset(gait=g0)
+    for _ in range(7):
+        step(scheduler, g0)
+    ticks = 0
+    while True:
+        out = step(scheduler, g1)
+        if not out.in_transition[0]:
+            break
+        ticks += 1
+        w = out.transition_progress[0]
+        duty = DUTY[g0] + w * (DUTY[g1] - DUTY[g0])
+        phase = out.phase[0]
+        np.testing.assert_array_equal(out.contact_ref[0], phase < duty)
+        swing = ~out.contact_ref[0]
+        expected = swing_height((phase - duty) / (1.0 - duty), params.swing_apex, params.swing_height_limit)
+        np.testing.assert_allclose(out.p_z[0][swing], expected[swing], atol=1e-12)
+        np.testing.assert_array_equal(out.p_z[0][~swing], 0.0)
+    assert ticks > 5
+
+
+def test_a_swing_foot_moves_on_a_smoothstep_from_its_liftoff_point_to_the_foothold():
+    # One trot cycle at 0.2 m/s, then 0.6 m/s. FR swings on ticks 40..59 from where it stood
+    # (about nominal + 0.02 m) to the new foothold nominal + v T_st / 2 = nominal + 0.06 m, then
+    # stands where it landed; a stop then puts every foot back on the nominal stance.
+    scheduler = GaitScheduler(1, DT)
+    scheduler.reset(gait=TROT)
+    for _ in range(40):
+        before = step(scheduler, TROT, (0.2, 0.0, 0.0))
+    x0 = before.p_x[0, 1]
+    assert before.contact_ref[0, 1] and abs(x0 - (NOMINAL_FOOT_XY[1, 0] + 0.02)) < 1e-3
+    target = NOMINAL_FOOT_XY[1, 0] + 0.06
+    for _ in range(20):
+        out = step(scheduler, TROT, (0.6, 0.0, 0.0))
+        assert not out.contact_ref[0, 1]
+        s = (out.phase[0, 1] - 0.5) / 0.5
+        np.testing.assert_allclose(out.p_x[0, 1], x0 + smoothstep(s) * (target - x0), atol=1e-12)
+        np.testing.assert_allclose(out.p_y[0, 1], NOMINAL_FOOT_XY[1, 1], atol=1e-12)
+    landed = out.p_x[0, 1]
+    assert landed > x0 + 0.035
+    for _ in range(20):
+        out = step(scheduler, TROT, (0.6, 0.0, 0.0))
+        assert out.contact_ref[0, 1] and out.p_x[0, 1] == landed
+    for _ in range(3):
+        out = step(scheduler, STAND, v_body=(0.0, 0.0, 0.0))
+    assert out.gait[0] == STAND and not out.in_transition[0]
+    np.testing.assert_array_equal(np.stack([out.p_x[0], out.p_y[0]], axis=-1), NOMINAL_FOOT_XY)
+
+
+def test_the_output_command_is_the_validated_one():
+    scheduler = GaitScheduler(2, DT)
+    out = step(scheduler, TROT, [[9.0, -3.0, 0.4], [0.3, 0.1, -0.2]])
+    np.testing.assert_array_equal(out.v_cmd, [[2.5, -0.5, 0.4], [0.3, 0.1, -0.2]])
+    out = step(scheduler, TROT, [[np.nan, 0.0, 0.0], [0.5, 0.0, 0.0]])
+    np.testing.assert_array_equal(out.v_cmd, [[2.5, -0.5, 0.4], [0.5, 0.0, 0.0]])
+    out.v_cmd[:] = 7.0                                        # a copy: the scheduler keeps its own
+    assert step(scheduler, TROT, [[np.nan, 0.0, 0.0]] * 2).v_cmd[0, 0] == 2.5
+
+
+def test_after_a_reset_a_non_finite_command_is_served_as_zero():
+    scheduler = GaitScheduler(2, DT)
+    scheduler.reset(gait=TROT)
+    step(scheduler, TROT, (0.8, 0.2, 0.5))
+    scheduler.reset([1], gait=TROT)
+    out = step(scheduler, TROT, [[np.nan, 0.0, 0.0]] * 2)
+    np.testing.assert_array_equal(out.v_cmd, [[0.8, 0.2, 0.5], [0.0, 0.0, 0.0]])
+
+
+def test_a_masked_step_uses_this_ticks_inputs_for_the_active_robots():
+    n = 3
+    rng = np.random.default_rng(6)
+    masked, twin = GaitScheduler(n, DT), GaitScheduler(n, DT)
+    for s in (masked, twin):
+        s.reset(gait=[TROT, RUN, AMBLE])
+    active = np.array([True, False, True])
+    for k in range(12):
+        v_cmd = rng.uniform(-0.8, 0.8, (n, 3))
+        request = rng.integers(0, NUM_GAITS, n) if k == 6 else np.array([TROT, RUN, AMBLE])
+        args = (v_cmd, request, v_cmd, rng.normal(0, 0.2, (n, 3)), np.full(n, Z_NOM))
+        out = masked.step(*args, active=active if k == 8 else None)
+        ref = twin.step(*args)
+        for field in ("phase", "p_x", "p_y", "p_z", "v_cmd", "gait", "target_gait", "transition_progress"):
+            np.testing.assert_array_equal(getattr(out, field)[active], getattr(ref, field)[active])
+
+
+@pytest.mark.parametrize("warm_up", [3, 7, 13])
+def test_in_every_transition_swing_feet_go_from_their_last_stance_point_to_the_foothold(warm_up):
+    # Every pair at once, started at points of the cycle where some transitions have stance
+    # phases of a single tick (e.g. trot -> hop, limp -> bound); the swing after one still starts
+    # from where that tick held the foot. The foothold is the Raibert target for the blended stance
+    # time T d, with T and d blended by the progress w.
+    g0, g1 = (a.ravel() for a in np.meshgrid(range(NUM_GAITS), range(NUM_GAITS), indexing="ij"))
+    n = len(g0)
+    params = BGSParams()
+    scheduler = GaitScheduler(n, DT, params)
+    scheduler.reset(gait=g0)
+    v_cmd = np.tile([0.5, 0.1, 0.3], (n, 1))
+    v_body = np.where((g1 == STAND)[:, None], 0.0, v_cmd)
+    omega = np.tile([0.0, 0.0, 0.2], (n, 1))
+    z = np.full(n, 0.27)
+    limit = np.array([params.foothold_limit_x, params.foothold_limit_y])
+    for _ in range(warm_up):
+        scheduler.step(v_cmd, g0, v_body, omega, z)
+    previous = scheduler.step(v_cmd, g0, v_body, omega, z)
+    start = np.full((n, 4, 2), np.nan)     # a swing already under way has an unseen start
+    earlier = previous.contact_ref
+    one_tick_stances = 0
+    for _ in range(60):
+        out = scheduler.step(v_cmd, g1, v_body, omega, z)
+        feet = np.stack([out.p_x, out.p_y], axis=-1)
+        w = out.transition_progress
+        a, b = out.gait, out.target_gait
+        period = PERIOD[a] + w * (PERIOD[b] - PERIOD[a])
+        duty = DUTY[a] + w * (DUTY[b] - DUTY[a])
+        target = NOMINAL_FOOT_XY + raibert_offset(v_body[:, :2], omega[:, 2], v_cmd, period * duty, z,
+                                                  params.raibert_gain, limit)
+        s = np.clip((out.phase - duty[:, None]) / np.maximum(1.0 - duty[:, None], 1e-9), 0.0, 1.0)
+        swing = ~out.contact_ref
+        liftoff = previous.contact_ref & swing
+        held = np.stack([previous.p_x, previous.p_y], axis=-1)
+        start = np.where(liftoff[..., None], held, start)
+        expected = start + smoothstep(s)[..., None] * (target - start)
+        seen = swing & ~np.isnan(start[..., 0])
+        np.testing.assert_allclose(feet[seen], expected[seen], atol=1e-12)
+        settled_stand = (a == STAND) & ~out.in_transition
+        stance = out.contact_ref & ~settled_stand[:, None]
+        np.testing.assert_array_equal(feet[stance], held[stance])
+        one_tick_stances += int((~earlier & previous.contact_ref & swing).sum())
+        earlier, previous = previous.contact_ref, out
+    assert one_tick_stances > 0

@@ -1,9 +1,11 @@
 import dataclasses
+import warnings
 
 import numpy as np
 import pytest
 
 from lta_estimator.estimator import STATE_DIM, STATE_LAYOUT, EstimatorParams, StateEstimator
+from lta_estimator.kinematics import foot_positions, inverse_kinematics
 from lta_estimator.noise import add_sensor_noise
 from lta_sim.constants import CONTROL_DT, GRAVITY, NOMINAL_BASE_HEIGHT
 
@@ -171,3 +173,125 @@ def test_a_masked_update_lets_only_the_active_robots_take_the_sample(motion):
         a, b, c = (est.update(sensor)[0].vector() for est in (masked, plain, twin))
     np.testing.assert_array_equal(a[~active], b[~active])
     np.testing.assert_array_equal(a[active], c[active])
+
+
+def test_an_overflowing_robot_is_reset_without_numpy_warnings(motion):
+    # The node logs the diagnostics; numpy's own overflow warnings must not leak around them.
+    estimator = StateEstimator(3, DT)
+    sensor, _ = motion(np.zeros((3, 3))).sample(0.0)
+    estimator.update(sensor)
+    sensor.accelerometer[0] = [1e308, 1e308, 1e308]     # overflows the velocity
+    sensor.gyro[2] = [1e308, 1e308, 0.0]                # overflows the attitude integration
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        estimate, diagnostics = estimator.update(sensor)
+    assert diagnostics.reset_ids.tolist() == [0, 2]
+    assert diagnostics.reasons == ("filter state non-finite or out of bounds",) * 2
+    assert estimate.valid.tolist() == [False, False, False]   # 1 is still converging
+    np.testing.assert_array_equal(estimate.orientation[[0, 2]], [[1.0, 0.0, 0.0, 0.0]] * 2)
+    assert np.isfinite(estimate.vector()).all()
+
+
+def test_a_speed_beyond_the_bound_resets_the_robot_even_at_a_good_height(motion):
+    estimator = StateEstimator(2, DT)
+    sensor, _ = motion(np.zeros((2, 3))).sample(0.0)
+    estimator.update(sensor)
+    flight = dataclasses.replace(sensor, foot_force=np.zeros((2, 4)))
+    flight.accelerometer[0] = [3000.0, 0.0, GRAVITY]    # 30 m/s in one tick, none of it vertical
+    _, diagnostics = estimator.update(flight)
+    assert diagnostics.reset_ids.tolist() == [0]
+
+
+@pytest.mark.parametrize("bounds, resets", [
+    (dict(max_speed=0.2), False),                 # standing still: the height is not a speed
+    (dict(max_height=0.35), False),
+    (dict(max_height=0.2), True),                 # it stands 0.27 m high
+])
+def test_the_divergence_bounds_are_parameters(motion, bounds, resets):
+    standing = motion(np.zeros((1, 3)))
+    estimator = StateEstimator(1, DT, EstimatorParams(**bounds))
+    reset_ticks = [estimator.update(standing.sample(k * DT)[0])[1].reset_ids.size for k in range(20)]
+    assert all(reset_ticks) if resets else not any(reset_ticks)
+
+
+def test_the_gait_prior_reaches_the_contact_detector_and_nan_means_no_prior(motion):
+    # 4 N is between the thresholds (2 and 5 N): only a stance prior makes it a touchdown.
+    sensor, _ = motion(np.zeros((2, 3))).sample(0.0)
+    sensor.foot_force[:] = 4.0
+    estimator = StateEstimator(2, DT)
+    prior = np.array([[0.9, np.nan, 0.1, 0.5], [0.9, 0.9, 0.9, 0.9]])
+    estimate, _ = estimator.update(sensor, prior)
+    np.testing.assert_array_equal(estimate.contact, [[True, False, False, False], [True] * 4])
+    estimate, _ = StateEstimator(2, DT).update(sensor)
+    assert not estimate.contact.any()
+
+
+def test_a_masked_update_passes_the_prior_on(motion):
+    # The feet stand, lift off, and come down at 4 N (between the thresholds) on the masked
+    # update, from which on the prior holds: only the feet it calls stance count a touchdown.
+    batch = motion([[0.2, 0.0, 0.0], [0.0, 0.1, 0.0]], feet_time=0.25)
+    masked, twin = StateEstimator(2, DT), StateEstimator(2, DT)
+    neutral = np.full((2, 4), 0.5)
+    prior = np.array([[0.9, 0.1, 0.9, 0.1], [0.1, 0.9, 0.1, 0.9]])
+    active = np.array([True, False])
+    for k, force in enumerate([30.0, 30.0, 30.0, 0.0, 0.0, 4.0, 4.0, 4.0]):
+        sensor = batch.sample(k * DT)[0]
+        sensor.foot_force[:] = force
+        p = prior if k >= 5 else neutral
+        a = masked.update(sensor, p, active=active if k == 5 else None)[0]
+        b = twin.update(sensor, p)[0]
+        np.testing.assert_array_equal(a.vector()[active], b.vector()[active])
+        if k == 4:
+            assert not a.contact.any()
+        if k == 5:
+            np.testing.assert_array_equal(a.contact[0], [True, False, True, False])
+
+
+def test_omega_is_the_gyro_less_the_learned_bias(motion):
+    tilted = motion(np.zeros((2, 3)), attitude=[[0.1, 0.05, 0.0], [0.0, 0.1, 0.1]], feet_time=0.2)
+    estimator = StateEstimator(2, DT)
+    for k in range(40):
+        sensor = tilted.sample(k * DT)[0]
+        estimate, _ = estimator.update(sensor)
+    assert np.abs(estimator.attitude.bias).min() > 0.0
+    np.testing.assert_array_equal(estimate.omega_body, sensor.gyro - estimator.attitude.bias)
+
+
+def test_the_first_height_comes_from_the_loaded_feet(motion):
+    # Robot 0 stands on FL and RR with FR and RL lifted 3 cm and loaded with exactly force_on,
+    # which is not above it; robot 1 is in the air with all four feet unloaded (so all four count).
+    # Noise-free, so the first estimate is the kinematic height itself.
+    standing = motion(np.zeros((2, 3)))
+    sensor, truth = standing.sample(0.0)
+    feet = foot_positions(sensor.q)
+    feet[0, [1, 2], 2] += 0.03
+    sensor.q[0] = inverse_kinematics(feet[:1])[0]
+    sensor.foot_force[0, [1, 2]] = EstimatorParams().contact.force_on
+    sensor.foot_force[1] = 0.0
+    estimate, diagnostics = StateEstimator(2, DT).update(sensor)
+    assert diagnostics.reset_ids.size == 0
+    np.testing.assert_allclose(estimate.base_height, truth.height, atol=5e-5)
+    assert estimate.contact.tolist() == [[True, False, False, True], [False] * 4]
+
+
+def test_reasons_name_every_bad_field(motion):
+    sensor, _ = motion(np.zeros((2, 3))).sample(0.0)
+    sensor.gyro[1, 2] = np.nan
+    sensor.q[1, 5] = np.inf
+    _, diagnostics = StateEstimator(2, DT).update(sensor)
+    assert diagnostics.reasons == ("non-finite sensor input: gyro, q",)
+
+
+def test_a_restart_leaves_tilted_moving_robots_alone(motion):
+    moving = motion([[0.2, 0.0, 0.0], [0.0, 0.1, 0.0], [0.1, 0.1, 0.0]],
+                    attitude=[[0.05, 0.1, 0.0], [0.1, 0.0, 0.05], [0.0, 0.05, 0.1]],
+                    rpy0=[[0.1, -0.05, 0.0], [0.0, 0.1, 0.2], [-0.1, 0.0, 0.0]], feet_time=0.2)
+    clean, hit = StateEstimator(3, DT), StateEstimator(3, DT)
+    for k in range(40):
+        sensor, _ = moving.sample(k * DT)
+        expected, _ = clean.update(sensor)
+        if k == 15:
+            sensor.tau[1, 3] = np.nan                     # robot 1 is cleared, restarts at k = 16
+        estimate, _ = hit.update(sensor)
+        np.testing.assert_array_equal(estimate.vector()[[0, 2]], expected.vector()[[0, 2]])
+        np.testing.assert_array_equal(estimate.orientation[[0, 2]], expected.orientation[[0, 2]])

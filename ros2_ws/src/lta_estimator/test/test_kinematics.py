@@ -73,3 +73,21 @@ def test_foot_velocity_is_jacobian_times_joint_rate():
 
 def test_inverse_kinematics_round_trips():
     np.testing.assert_allclose(inverse_kinematics(foot_positions(Q)), Q, atol=1e-10)
+
+
+def test_inverse_kinematics_returns_the_hip_angle_in_minus_pi_to_pi():
+    # A hip rolled past -pi/2 puts the foot where the raw arctan2 difference exceeds pi.
+    q = np.tile(NOMINAL_Q, (3, 1))
+    q[:, 0::3] = np.array([[-2.0], [-1.5], [2.5]])
+    np.testing.assert_allclose(inverse_kinematics(foot_positions(q)), q, atol=1e-10)
+
+
+def test_an_unreachable_foot_gets_a_straight_leg_pointing_at_it():
+    thigh = HIP_POSITIONS + np.stack([np.zeros(4), LEG_SIDE * THIGH_OFFSET_Y, np.zeros(4)], axis=1)
+    reach = np.array([0.3, 0.0, -0.8])                     # 0.854 m away; the leg is 0.4 m
+    q = inverse_kinematics((thigh + reach)[None])
+    np.testing.assert_array_equal(q[0, 2::3], 0.0)         # knee straight
+    np.testing.assert_allclose(q[0, 0::3], 0.0, atol=1e-12)
+    np.testing.assert_allclose(q[0, 1::3], -np.arctan2(0.3, 0.8), atol=1e-12)
+    leg = foot_positions(q)[0] - thigh
+    np.testing.assert_allclose(leg, np.tile(0.4 * reach / np.linalg.norm(reach), (4, 1)), atol=1e-12)

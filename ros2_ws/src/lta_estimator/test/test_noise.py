@@ -45,3 +45,23 @@ def test_foot_forces_stay_non_negative():
     noisy = add_sensor_noise(clean, np.random.default_rng(2))
     assert noisy.foot_force.min() >= 0.0
     assert (noisy.foot_force > 0).mean() > 0.4
+
+
+def test_noise_is_std_times_standard_normal_draws_in_table_order():
+    # Reproducible from a seed: one standard_normal draw per field, in NOISE_STD's order, each
+    # times its std; then only negative forces are clipped, to exactly 0.
+    rng = np.random.default_rng(7)
+    clean = SensorData(
+        gyro=rng.normal(size=(5, 3)), accelerometer=rng.normal(size=(5, 3)), q=rng.normal(size=(5, 12)),
+        q_dot=rng.normal(size=(5, 12)), tau=rng.normal(size=(5, 12)),
+        foot_force=np.tile([0.3, 0.8, 30.0, 60.0], (5, 1)),
+    )
+    noisy = add_sensor_noise(clean, np.random.default_rng(11), scale=0.7)
+    draws = np.random.default_rng(11)
+    for name in ("gyro", "accelerometer", "q", "q_dot", "tau", "foot_force"):
+        raw = getattr(clean, name)
+        expected = raw + 0.7 * NOISE_STD[name] * draws.standard_normal(raw.shape)
+        if name == "foot_force":
+            assert (expected < 0).any() and ((expected > 0) & (expected < 1)).any()
+            expected = np.maximum(expected, 0.0)
+        np.testing.assert_array_equal(getattr(noisy, name), expected, err_msg=name)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -17,23 +19,57 @@ def test_psi_is_one_at_zero_and_decreases():
 
 
 def test_cost_of_transport_matches_the_formula_and_is_undefined_at_zero_command():
-    tau = np.array([[2.0, -1.0] + [0.0] * 10, [1.0] * 12])
-    q_dot = np.array([[3.0, 4.0] + [0.0] * 10, [-10.0] * 12])
-    v_cmd = np.array([[1.0, 0.0, 0.3], [0.0, 0.0, 0.5]])
-    cot = metrics.cost_of_transport(tau, q_dot, v_cmd)
-    power = max(2 * 3 + 0.3 * 4, 0) + max(-1 * 4 + 0.3 * 1, 0)  # negative power does not count
-    assert cot[0] == pytest.approx(power / (C.TOTAL_MASS * C.GRAVITY * 1.0))
-    assert np.isnan(cot[1])
+    tau = np.zeros((4, 12))
+    q_dot = np.zeros((4, 12))
+    tau[0, :2], q_dot[0, :2] = [2.0, -1.0], [3.0, 4.0]     # 2*3 + 0.3*4 = 7.2; -1*4 + 0.3 < 0 -> 0
+    tau[1], q_dot[1] = 1.0, 2.0                           # 12 * (2 + 0.3) = 27.6
+    tau[2, 0], q_dot[2, 0] = -3.0, 1.0                    # -3 + 2.7 < 0: braking costs nothing
+    v_cmd = np.array([[0.3, 0.4, 0.3],                    # |v| = 0.5; omega_z does not count
+                      [0.0, 0.0, 0.5],                    # turning in place: CoT undefined
+                      [1.0, 0.0, 0.0],
+                      [0.0, 0.0, 0.0]])                   # standing without torque: 0 / 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                    # no divide-by-zero warning either
+        cot = metrics.cost_of_transport(tau, q_dot, v_cmd)
+    assert cot[0] == pytest.approx(7.2 / (C.TOTAL_MASS * C.GRAVITY * 0.5))
+    assert np.isnan(cot[1]) and np.isnan(cot[3])
+    assert cot[2] == 0.0
+    # (N, 2) commands too, and a mass of one's own.
+    assert metrics.cost_of_transport(tau[:1], q_dot[:1], v_cmd[:1, :2], mass=10.0)[0] == pytest.approx(
+        7.2 / (10.0 * C.GRAVITY * 0.5))
 
 
 def test_torque_saturation_contact_and_stability_errors():
-    tau = np.tile(C.TORQUE_LIMIT * 0.5, (1, 1))
-    assert metrics.torque_saturation(tau)[0] == pytest.approx(0.5)
-    c = np.array([[1, 1, 0, 0]], bool)
-    assert metrics.contact_error(c, np.array([[1, 0, 0, 1]], bool))[0] == pytest.approx(0.5)
-    assert metrics.stability_error(np.array([[0.0, 0.0, 1.0]]))[0] == 0.0
-    tilted = np.array([[np.sin(0.1), 0.0, np.cos(0.1)]])
-    assert metrics.stability_error(tilted)[0] == pytest.approx(2 * np.sin(0.05))
+    tau = np.stack([C.TORQUE_LIMIT * 0.5, -C.TORQUE_LIMIT * np.tile([1.0, 0.5, 0.0], 4)])
+    np.testing.assert_allclose(metrics.torque_saturation(tau), [0.5, 0.5])
+    tau[1, 0] = 10.0                                      # hip: 10 / 20 instead of 1
+    np.testing.assert_allclose(metrics.torque_saturation(tau), [0.5, (1.0 + 3 * 1.5) / 12])
+    assert metrics.torque_saturation(tau, tau_limit=np.full(12, 110.0))[1] == pytest.approx(
+        np.abs(tau[1]).sum() / 110.0 / 12)
+    c = np.array([[1, 1, 0, 0], [1, 1, 1, 1]], bool)
+    ref = np.array([[1, 0, 0, 0], [0, 0, 0, 1]])          # one foot off, then three
+    np.testing.assert_allclose(metrics.contact_error(c, ref), [0.25, 0.75])
+    np.testing.assert_allclose(metrics.contact_error(c.astype(float), ref.astype(bool)), [0.25, 0.75])
+    tilted = np.array([[0.0, 0.0, 1.0], [np.sin(0.1), 0.0, np.cos(0.1)], [0.0, -np.sin(0.4), np.cos(0.4)]])
+    np.testing.assert_allclose(metrics.stability_error(tilted), [0.0, 2 * np.sin(0.05), 2 * np.sin(0.2)])
+
+
+def test_velocity_error_uses_vx_vy_and_the_yaw_rate():
+    v_body = np.array([[0.5, 0.1, -0.3], [1.0, 0.0, 0.7]])   # v_z is not tracked
+    omega_z = np.array([0.2, -0.5])
+    v_cmd = np.array([[0.4, -0.1, 0.5], [1.0, 0.0, -0.5]])
+    # (0.1, 0.2, -0.3) -> sqrt(0.14); (0, 0, 0) -> 0
+    np.testing.assert_allclose(metrics.velocity_error(v_body, omega_z, v_cmd), [np.sqrt(0.14), 0.0])
+
+
+def test_mechanical_energy_counts_lateral_vertical_and_angular_motion():
+    inertia = np.array([[0.1, 0.01, 0.0], [0.01, 0.2, 0.02], [0.0, 0.02, 0.3]])
+    v_world = np.array([[1.0, 2.0, -0.5], [0.0, 0.0, 0.0]])
+    omega = np.array([[1.0, -2.0, 0.5], [0.0, 0.0, 0.0]])
+    kinetic, potential = metrics.mechanical_energy(12.0, inertia, v_world, omega, np.array([0.3, 0.25]))
+    # 0.5 * 12 * (1 + 4 + 0.25) + 0.5 * w^T I w = 31.5 + 0.5 * 0.895
+    np.testing.assert_allclose(kinetic, [31.9475, 0.0])
+    np.testing.assert_allclose(potential, [12.0 * C.GRAVITY * 0.3, 12.0 * C.GRAVITY * 0.25])
 
 
 def test_external_work_sums_energy_changes_over_the_gait_cycle():
@@ -75,3 +111,103 @@ def test_reward_terms_are_zero_or_best_at_perfect_tracking():
     best = rewards.stability(np.zeros((n, 4, 3)), contact, np.zeros((n, 2)), np.zeros(n), np.zeros(n), np.zeros((n, 4)))
     worse = rewards.stability(np.ones((n, 4, 3)), contact, np.zeros((n, 2)), np.full(n, 0.5), np.zeros(n), np.zeros((n, 4)))
     assert np.all(best == -2.0) and np.all(worse > best)
+
+
+def test_external_work_reset_restarts_only_the_given_robots():
+    work = metrics.ExternalWork(2)
+    work.update(np.array([1.0, 1.0]), np.array([3.0, 3.0]), np.zeros(2, bool))
+    np.testing.assert_allclose(work.update(np.array([4.0, 6.0]), np.array([2.0, 3.0]), np.zeros(2, bool)),
+                               [4.0, 5.0])                   # (4 - 1) - (2 - 3), (6 - 1) - 0
+    work.reset(np.array([1]))
+    # Robot 1 starts afresh: no previous energies, so this tick adds nothing for it.
+    np.testing.assert_allclose(work.update(np.array([5.0, 9.0]), np.array([2.0, 1.0]), np.zeros(2, bool)),
+                               [5.0, 0.0])
+    np.testing.assert_allclose(work.update(np.array([5.0, 10.0]), np.array([2.5, 1.0]), np.zeros(2, bool)),
+                               [4.5, 1.0])
+    work.reset()
+    np.testing.assert_array_equal(work.total, [0.0, 0.0])
+    np.testing.assert_array_equal(work.update(np.array([7.0, 8.0]), np.array([1.0, 1.0]), np.zeros(2, bool)),
+                                  [0.0, 0.0])
+
+
+def test_efficiency_by_hand():
+    # r_eta = 1e-10 ||q'''||^2 + 1e-3 ||tau||^2 + ||q* - q*_{t-1}|| (inner scales ours).
+    w = rewards.RewardWeights()
+    jerk, tau, action, last = (np.zeros((2, 12)) for _ in range(4))
+    jerk[0, :2] = [1e5, -2e5]                  # 5e10 -> 5
+    tau[0, :3] = [10.0, -20.0, 5.0]            # 525 -> 0.525
+    tau[1, :2] = [3.0, 4.0]                    # 25 -> 0.025
+    action[0, :2], last[0, :2] = [0.5, -0.1], [0.2, 0.3]   # (0.3, -0.4) -> 0.5
+    action[1, 4], last[1, 4] = -0.5, 0.5                   # 1.0
+    np.testing.assert_allclose(rewards.efficiency(jerk, tau, action, last, w), [6.025, 1.025])
+    scaled = rewards.RewardWeights(jerk_scale=2e-10, torque_scale=1e-2, action_rate_scale=3.0)
+    np.testing.assert_allclose(rewards.efficiency(jerk, tau, action, last, scaled), [10 + 5.25 + 1.5, 0.25 + 3.0])
+
+
+def test_velocity_tracking_by_hand():
+    # psi(||e||^2) = 1 - tanh(||e||^4): e = (0.4, 0, 0) gives 1 - tanh(0.0256) = 0.97441 unscaled;
+    # scaled by 2, ||e / 2||^2 = 0.04 gives 1 - tanh(0.0016) = 0.99840. The second robot is 0.3
+    # off in v_y: ||e||^2 = 0.09, or 0.0225 scaled.
+    v = np.array([[0.9, 0.1, -0.2], [0.0, 0.0, 0.3]])
+    cmd = np.array([[0.5, 0.1, -0.2], [0.0, 0.3, 0.3]])
+    np.testing.assert_allclose(rewards.velocity_tracking(v, cmd), [0.9744056, 1 - np.tanh(0.09**2)],
+                               rtol=1e-7)
+    np.testing.assert_allclose(rewards.velocity_tracking(v, cmd, 2.0), [0.9984000, 1 - np.tanh(0.0225**2)],
+                               rtol=1e-7)
+
+
+def test_gait_tracking_by_hand():
+    # r_f = |c_err| + sum_i ||p_i - p_i_ref||^2
+    contact = np.array([[1, 1, 0, 0], [1, 0, 1, 0]], bool)
+    ref = np.array([[1, 0, 0, 0], [0, 1, 0, 1]], bool)
+    feet_ref = np.arange(24, dtype=float).reshape(2, 4, 3) / 10
+    feet = feet_ref.copy()
+    feet[0, 0] += [0.1, 0.0, 0.0]              # 0.01
+    feet[0, 2] += [0.0, 0.2, -0.1]             # 0.05
+    feet[1, 3] += [0.3, 0.4, 0.0]              # 0.25
+    # one foot off its contact reference, then all four
+    np.testing.assert_allclose(rewards.gait_tracking(contact, ref, feet, feet_ref), [1.06, 4.25])
+
+
+def test_stability_by_hand():
+    # r_stab = sum over stance feet ||p_dot||^2 + ||omega_xy||^2 - psi(tilt^2) - psi(dz^2) + ||q_hip||^2
+    foot_velocity = np.zeros((1, 4, 3))
+    foot_velocity[0, 0] = [0.1, 0.2, 0.0]      # stance: 0.05
+    foot_velocity[0, 1] = [0.3, 0.0, 0.0]      # swing: not a slip
+    foot_velocity[0, 2] = [0.0, 0.0, 0.2]      # stance: 0.04
+    stance = np.array([[1.0, 0.0, 1.0, 1.0]])
+    got = rewards.stability(foot_velocity, stance, np.array([[0.3, -0.4]]), np.array([0.5]), np.array([0.1]),
+                            np.array([[0.1, -0.2, 0.3, 0.0]]))
+    # 0.09 + 0.25 - (1 - tanh(0.5^4)) - (1 - tanh(0.1^4)) + 0.14
+    assert got[0] == pytest.approx(0.48 - (1 - np.tanh(0.0625)) - (1 - np.tanh(1e-4)))
+    assert got[0] == pytest.approx(-1.4574813)
+
+
+def test_metrics_and_rewards_work_over_leading_batch_axes():
+    # A (T, N) stack of ticks gives, tick by tick, what each (N,) call gives.
+    rng = np.random.default_rng(3)
+    T, N = 3, 4
+    tau, q_dot = rng.normal(0, 5, (T, N, 12)), rng.normal(0, 5, (T, N, 12))
+    v_cmd, v_body = rng.normal(0, 1, (T, N, 3)), rng.normal(0, 1, (T, N, 3))
+    omega_z, gravity = rng.normal(0, 1, (T, N)), rng.normal(0, 1, (T, N, 3))
+    contact, ref = rng.random((T, N, 4)) > 0.5, rng.random((T, N, 4)) > 0.5
+    feet, feet_ref = rng.normal(0, 0.1, (T, N, 4, 3)), rng.normal(0, 0.1, (T, N, 4, 3))
+    foot_velocity, omega_xy = rng.normal(0, 0.2, (T, N, 4, 3)), rng.normal(0, 0.3, (T, N, 2))
+    tilt, dz, q_hip = rng.normal(0, 0.2, (T, N)), rng.normal(0, 0.05, (T, N)), rng.normal(0, 0.2, (T, N, 4))
+    w = rewards.RewardWeights()
+    batched = {
+        "cot": lambda i: metrics.cost_of_transport(tau[i], q_dot[i], v_cmd[i]),
+        "tau%": lambda i: metrics.torque_saturation(tau[i]),
+        "c_err": lambda i: metrics.contact_error(contact[i], ref[i]),
+        "v_err": lambda i: metrics.velocity_error(v_body[i], omega_z[i], v_cmd[i]),
+        "stab_err": lambda i: metrics.stability_error(gravity[i]),
+        "r_eta": lambda i: rewards.efficiency(q_dot[i], tau[i], v_body[i], v_cmd[i], w),
+        "r_vcmd": lambda i: rewards.velocity_tracking(v_body[i], v_cmd[i], 0.4),
+        "r_f": lambda i: rewards.gait_tracking(contact[i], ref[i], feet[i], feet_ref[i]),
+        "r_stab": lambda i: rewards.stability(foot_velocity[i], contact[i], omega_xy[i], tilt[i], dz[i], q_hip[i]),
+    }
+    for name, term in batched.items():
+        stacked = term(slice(None))
+        assert stacked.shape == (T, N), name
+        for t in range(T):
+            np.testing.assert_allclose(stacked[t], term(t), rtol=1e-12, err_msg=name)
