@@ -129,7 +129,7 @@ class StepRecord:
     truth: GroundTruth           # the simulator's state after the physics step
     state: EstimatedState        # s, what π_L observes (the estimator's, or truth for no_se)
     reference: GaitOutput        # the BGS output β_L of this tick
-    v_cmd: np.ndarray            # (N, 3) [v_x, v_y, ω_z]: the command π_L observes and is paid for
+    v_cmd: np.ndarray            # (N, 3) [v_x, v_y, ω_z] as the scheduler took it: π_L observes it and is paid for it
     gait: np.ndarray             # (N,) commanded gait Γ
     jerk: np.ndarray             # (N, 12) q''' from the last three joint velocities [rad/s^3]
     fresh: np.ndarray            # (N,) True in an episode's first ticks: no jerk history yet
@@ -325,7 +325,10 @@ class LocomotionEnv:
         return self.scheduler.step(self.v_cmd, self.gait, s.v_body, s.omega_body, s.base_height, active=active)
 
     def _observe(self) -> TensorDict:
-        policy_obs = locomotion_observation(self.reference.beta_L, self.state.vector(), self.v_cmd, self.cfg.variant)
+        # The command as the scheduler took it (validated, within BGSParams.max_command), which the
+        # π_L node reads from GaitReference: training and the stack see the same number.
+        policy_obs = locomotion_observation(self.reference.beta_L, self.state.vector(), self.reference.v_cmd,
+                                            self.cfg.variant)
         bad_terms = non_finite_terms(policy_obs, self.cfg.variant)
         if bad_terms:
             raise FloatingPointError(f"non-finite observation term(s): {'; '.join(bad_terms)}")
@@ -350,7 +353,7 @@ class LocomotionEnv:
         return StepRecord(
             time=self.time.copy(), action=self.action.copy(), last_action=self.last_action.copy(),
             sensor=self.sensor, truth=self.truth, state=self.state, reference=self.reference,
-            v_cmd=np.array(self.v_cmd, dtype=float), gait=np.array(self.gait), jerk=jerk,
+            v_cmd=self.reference.v_cmd.copy(), gait=np.array(self.gait), jerk=jerk,
             fresh=length <= 2,   # the first ticks after a reset have no jerk history
             fallen=fallen, time_outs=(length >= self.max_episode_length) & ~fallen)
 

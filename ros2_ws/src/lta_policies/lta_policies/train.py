@@ -1,6 +1,6 @@
 """Train LTA's policies with rsl_rl's PPO.
 
-    python -m lta_policies.train locomotion --variant {bio,no_beta,no_se} [--recipe flat|robust]
+    python -m lta_policies.train locomotion --variant {bio,no_beta,no_se} [--recipe flat|rough|robust]
         [--envs N] [--threads N] [--device cpu|cuda] [--precision fp32|bf16] [--iterations K]
         [--resume RUN_DIR | --init-from CKPT_OR_WEIGHTS [--critic-warmup K]] [--seed S]
 
@@ -8,8 +8,8 @@
         ``python -m lta_policies.train gait --help`` and lta_policies.train_gait)
 
 Recipes: "flat" is the paper's: flat ground, Supplementary Table 4's commands (v_x 0-1.5 m/s,
-no v_y). "robust" (ours) adds a terrain curriculum (lta_policies.curriculum) and per-gait command
-ranges up to 2.5 m/s with v_y (commands.WIDE_COMMANDS).
+no v_y). "rough" (ours) keeps those commands on a terrain curriculum (lta_policies.curriculum);
+"robust" (ours) adds per-gait command ranges up to 2.5 m/s with v_y (commands.WIDE_COMMANDS).
 
 Runs write to runs/<policy>_<variant>_<date>_<time>/: TensorBoard logs, checkpoints
 (model_<it>.pt, actor, critic, optimiser and observation normalisers) every --save-interval
@@ -76,7 +76,8 @@ def git_commit() -> str:
 
 PRECISIONS = ("fp32", "bf16")
 # Recipe -> (terrain, commands) of the training env.
-RECIPES = {"flat": ("flat", CommandConfig()), "robust": ("curriculum", WIDE_COMMANDS)}
+RECIPES = {"flat": ("flat", CommandConfig()), "rough": ("curriculum", CommandConfig()),
+           "robust": ("curriculum", WIDE_COMMANDS)}
 DEFAULT_CRITIC_WARMUP = 50   # iterations; a fresh critic's values are noise before that
 
 
@@ -161,8 +162,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="bio: the paper's π_L; no_beta: without β_L in the observation; "
                              "no_se: simulator truth instead of the estimator (default: bio)")
     parser.add_argument("--recipe", choices=sorted(RECIPES),
-                        help="flat: the paper's (flat ground, Table 4 commands); robust: a terrain curriculum "
-                             "and commands up to 2.5 m/s with v_y (default: flat, or the resumed run's)")
+                        help="flat: the paper's (flat ground, Table 4 commands); rough: Table 4 commands on a terrain "
+                             "curriculum; robust: the curriculum and commands up to 2.5 m/s with v_y "
+                             "(default: flat, or the resumed run's)")
     parser.add_argument("--envs", type=int, default=256, help="parallel robots (default: 256)")
     parser.add_argument("--steps", type=int, default=24, help="control steps per env per iteration (default: 24)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
