@@ -34,6 +34,7 @@ class Gait:
 
 
 STAND, TROT, RUN, BOUND, PRONK, LIMP, AMBLE, HOP = range(8)
+AUTO = 255   # GaitCommand.AUTO: no gait forced, the selector decides
 
 GAITS: tuple[Gait, ...] = (
     Gait("stand", 1.0, 1.0, (0.0, 0.0, 0.0, 0.0)),

@@ -1,7 +1,10 @@
-"""The gait scheduler node: RobotState + /cmd_vel + GaitCommand in, GaitReference out.
+"""The gait scheduler node: RobotState + GaitCommand in, GaitReference out.
 
 One scheduler tick per RobotState (the estimator publishes one per control period), stamped
 with that state's stamp: the reference stays in step with sim time in lockstep and real time.
+The velocity command comes with the gait in GaitCommand: /cmd_vel enters the stack once, at the
+gait selector, and the command the scheduler takes (within ``max_command``) travels on in
+GaitReference to π_L.
 """
 
 from __future__ import annotations
@@ -9,14 +12,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from geometry_msgs.msg import Twist
 from lta_msgs.msg import GaitCommand, GaitReference, RobotState
 from rclpy.node import Node
 
 from lta_bgs.gaits import NAMES, STAND
 from lta_bgs.scheduler import BGSParams, GaitScheduler
 from lta_bgs.validation import gait_id_problem
-from lta_sim import constants, conversions
+from lta_sim import constants, topics
 from lta_sim.inputs import RejectLog, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 from lta_sim.tick_node import TickInputs
@@ -58,58 +60,54 @@ class GaitSchedulerNode(Node):
         except ValueError as error:
             raise NodeConfigError(f"bad scheduler parameters: {error}") from error
         self.scheduler = GaitScheduler(1, 1.0 / control_rate, params)
-        self.command = conversions.VelocityCommand()
         self.gait_request = STAND
+        self.v_cmd = np.zeros(3)   # the latest GaitCommand's (zero before the first)
         self.reported: set[str] = set()  # problems already logged, so each is logged once per onset
         self.reject = RejectLog(self.get_logger().warning)
 
-        self.pub = self.create_publisher(GaitReference, "/lta/gait_reference", RELIABLE)
+        self.pub = self.create_publisher(GaitReference, topics.GAIT_REFERENCE, RELIABLE)
         # A re-offered tick is answered again when its RobotState comes back.
         self.ticks = TickInputs(self, self.reject, 1.0 / control_rate,
                                 ("state", "gait") if self.wait_for_gait else ("state",), replay_on="state",
                                 on_episode=self.new_episode)
-        self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
-        self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
-        self.create_subscription(GaitCommand, "/lta/gait_command", self.on_gait, RELIABLE)
-
-    def on_cmd_vel(self, msg: Twist) -> None:
-        if problem := self.command.on_twist(msg):
-            self.reject("/cmd_vel", problem, "keeping the last command")
+        self.create_subscription(RobotState, topics.ROBOT_STATE, self.on_state, RELIABLE)
+        self.create_subscription(GaitCommand, topics.GAIT_COMMAND, self.on_gait, RELIABLE)
 
     def new_episode(self) -> None:
         """The bridge was reset: the schedule starts over, standing."""
         self.scheduler.reset()
         self.gait_request = STAND
+        self.v_cmd = np.zeros(3)
         self.reported = set()
 
     def on_gait(self, msg: GaitCommand) -> None:
         # A non-finite velocity command passes on: the core keeps the previous one and says so.
         if problem := stamp_problem(msg.header.stamp):
-            self.reject("/lta/gait_command", problem, "dropped")
+            self.reject(topics.GAIT_COMMAND, problem, "dropped")
             return
         gait = int(msg.gait)
         if gait == GaitCommand.AUTO:
             gait = self.gait_request  # AUTO releases an override at the selector: keep the gait
         elif problem := gait_id_problem(gait):
-            self.reject("/lta/gait_command", problem, f"keeping {NAMES[self.gait_request]}")
+            self.reject(topics.GAIT_COMMAND, problem, f"keeping {NAMES[self.gait_request]}")
             gait = self.gait_request
+        v_cmd = np.asarray(msg.velocity_command, dtype=float)
         if not self.wait_for_gait:
-            self.gait_request = gait
-        elif tick := self.ticks.receive("/lta/gait_command", "gait", msg,
-                                        (gait, np.asarray(msg.velocity_command, dtype=float))):
+            self.gait_request, self.v_cmd = gait, v_cmd
+        elif tick := self.ticks.receive(topics.GAIT_COMMAND, "gait", msg, (gait, v_cmd)):
             self.tick(tick["state"], *tick["gait"])  # the tick still completes, with the gait kept
 
     def on_state(self, msg: RobotState) -> None:
         # Bad numbers pass on: the core replaces them (``validation.check_state``) and says so.
-        if tick := self.ticks.receive("/lta/robot_state", "state", msg):
-            self.tick(tick["state"], *tick.get("gait", (self.gait_request, None)))
+        if tick := self.ticks.receive(topics.ROBOT_STATE, "state", msg):
+            self.tick(tick["state"], *tick.get("gait", (self.gait_request, self.v_cmd)))
 
-    def tick(self, msg: RobotState, gait: int, v_cmd: np.ndarray | None) -> None:
-        """One scheduler tick; ``gait`` and ``v_cmd`` are the selector's (joined mode), else the
-        latest gait request and None for the latest /cmd_vel."""
+    def tick(self, msg: RobotState, gait: int, v_cmd: np.ndarray) -> None:
+        """One scheduler tick; ``gait`` and ``v_cmd`` are the tick's GaitCommand's (joined mode),
+        else the latest GaitCommand's."""
         self.gait_request = gait
         out = self.scheduler.step(
-            v_cmd=(self.command.current() if v_cmd is None else v_cmd)[None],
+            v_cmd=v_cmd[None],
             gait_request=np.array([self.gait_request]),
             v_body=np.asarray(msg.v_body, dtype=float)[None],
             omega_body=np.asarray(msg.omega_body, dtype=float)[None],

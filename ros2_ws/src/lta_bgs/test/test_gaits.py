@@ -17,6 +17,7 @@ def test_ids_match_the_gait_command_message_constants():
         match = re.search(rf"^uint8 {name.upper()}=(\d+)", text, flags=re.MULTILINE)
         assert match, f"{name.upper()} missing from {GAIT_COMMAND_MSG}"
         assert int(match.group(1)) == gait_id == getattr(gaits, name.upper())
+    assert re.search(rf"^uint8 AUTO={gaits.AUTO}\b", text, flags=re.MULTILINE)
 
 
 def test_table_is_the_authors_code_table():

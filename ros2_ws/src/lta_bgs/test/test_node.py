@@ -1,4 +1,4 @@
-"""The scheduler node turns RobotState, /cmd_vel and GaitCommand into the core's GaitReference."""
+"""The scheduler node turns RobotState and GaitCommand into the core's GaitReference."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from geometry_msgs.msg import Twist  # noqa: E402
 from lta_msgs.msg import GaitCommand, GaitReference, RobotState  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
@@ -22,12 +21,12 @@ def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected():
 
 
 def check_node(executor, probe, bgs):
-    refs, pub_state, pub_gait, pub_cmd, pub_clock = wire(
+    refs, pub_state, pub_gait, pub_clock = wire(
         executor, probe, RELIABLE, (GaitReference, "/lta/gait_reference"),
-        (RobotState, "/lta/robot_state"), (GaitCommand, "/lta/gait_command"), (Twist, "/cmd_vel"), (Clock, "/clock"))
-    pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
-    pub_gait.publish(GaitCommand(gait=TROT, source=GaitCommand.SOURCE_OVERRIDE))
-    spin_until(executor, lambda: bgs.gait_request == TROT and bgs.command.latest[0] == 0.5)
+        (RobotState, "/lta/robot_state"), (GaitCommand, "/lta/gait_command"), (Clock, "/clock"))
+    # The command comes with the gait; beyond max_command (2.5, 0.5, 1.0) it is clamped.
+    pub_gait.publish(GaitCommand(gait=TROT, source=GaitCommand.SOURCE_OVERRIDE, velocity_command=[0.5, 0.9, 0.0]))
+    spin_until(executor, lambda: bgs.gait_request == TROT and bgs.v_cmd[0] == 0.5)
     ticks = 200
     for k in range(ticks):
         state = RobotState(base_height=constants.NOMINAL_BASE_HEIGHT, valid=True)
@@ -36,6 +35,7 @@ def check_node(executor, probe, bgs):
         pub_state.publish(state)
         spin_until(executor, lambda: len(refs) > k)
     assert refs[-1].gait == TROT and not refs[-1].in_transition
+    np.testing.assert_array_equal(refs[-1].velocity_command, [0.5, 0.5, 0.0])   # what π_L is told
     assert conversions.seconds(refs[-1].header.stamp) == pytest.approx((ticks - 1) * constants.CONTROL_DT)
     contact = np.array([r.contact_ref for r in refs[-100:]], dtype=float)  # 1 s = 2.5 trot cycles
     assert np.allclose(contact[:80].mean(axis=0), DUTY[TROT], atol=0.02)

@@ -18,7 +18,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from lta_bgs.gaits import NUM_GAITS, TROT  # noqa: E402
 from lta_bgs.node import GaitSchedulerNode  # noqa: E402
 from lta_bgs.scheduler import BGSParams  # noqa: E402
-from lta_sim.fuzzing import Captured, gait_commands, robot_states, stamps, twists  # noqa: E402
+from lta_sim.fuzzing import Captured, gait_commands, robot_states, stamps  # noqa: E402
 from lta_sim.testing import clock, in_process, standing_state  # noqa: E402
 
 JOINED = partial(GaitSchedulerNode, cli_args=["--ros-args", "-p", "wait_for_gait_command:=true"])
@@ -43,8 +43,7 @@ def assert_reference_ok(msg: GaitReference) -> None:
 
 @settings(max_examples=150, deadline=None)
 @given(events=st.lists(st.one_of(
-    st.tuples(st.just("on_state"), robot_states()), st.tuples(st.just("on_cmd_vel"), twists()),
-    st.tuples(st.just("on_gait"), gait_commands()),
+    st.tuples(st.just("on_state"), robot_states()), st.tuples(st.just("on_gait"), gait_commands()),
     st.tuples(st.just("ticks.on_clock"), st.builds(Clock, clock=stamps()))), max_size=12))
 def test_the_scheduler_survives_any_messages_and_publishes_only_valid_references(schedulers, events):
     for bgs in schedulers[:2]:

@@ -2,8 +2,9 @@
 
     python -m lta_bringup.analyze RUN.mcap [-o DIR] [--no-plots] [--video]
 
-Reads /lta/sim/ground_truth, /lta/sensor_state, /lta/gait_reference and /cmd_vel, pairs them by
-header stamp, and computes with the metrics core (lta_policies.metrics): velocity error, contact
+Reads /lta/sim/ground_truth, /lta/sensor_state and /lta/gait_reference, pairs them by header
+stamp (the velocity command of a tick is the one its GaitReference was built for, which π_L
+saw), and computes with the metrics core (lta_policies.metrics): velocity error, contact
 error (actual vs reference contacts), stability error, CoT, torque saturation tau_%, external work
 W_ext per gait cycle, falls, distance and gait usage. With -o it writes metrics.json and PNG plots:
 velocity tracking, gait timeline, reference vs actual contact diagram, and metric heat strips;
@@ -22,10 +23,10 @@ import numpy as np
 
 from lta_bgs.gaits import NAMES
 from lta_policies import metrics
-from lta_sim import constants as C
+from lta_sim import constants as C, topics
 from lta_sim.rotations import quat_to_matrix
 
-TOPICS = ("/lta/sim/ground_truth", "/lta/sensor_state", "/lta/gait_reference", "/cmd_vel")
+TOPICS = (topics.GROUND_TRUTH, topics.SENSOR_STATE, topics.GAIT_REFERENCE)
 
 
 @dataclass
@@ -46,7 +47,7 @@ class Recording:
     contact_ref: np.ndarray     # (T, 4)
     phase: np.ndarray           # (T, 4)
     gait: np.ndarray            # (T,)
-    v_cmd: np.ndarray           # (T, 3) the last /cmd_vel before the tick
+    v_cmd: np.ndarray           # (T, 3) the tick's command, as the scheduler took it (GaitReference)
     qpos: np.ndarray            # (T, nq) MuJoCo qpos, for the video
     terrain: str
 
@@ -59,30 +60,16 @@ def read_recording(path: Path) -> Recording:
     from lta_bringup.bag import RecordStream
     from lta_sim.conversions import seconds
 
-    by_topic: dict[str, dict[float, object]] = {t: {} for t in TOPICS[:3]}
-    commands: list[tuple[int, np.ndarray]] = []
-    stamps_of_truth_log = {}
-    for channel, message, msg in RecordStream(path).decoded(set(TOPICS)):
-        if msg is None:
-            continue
-        if channel.topic == "/cmd_vel":
-            commands.append((message.log_time, np.array([msg.linear.x, msg.linear.y, msg.angular.z])))
-            continue
-        stamp = seconds(msg.header.stamp)
-        by_topic[channel.topic][stamp] = msg
-        if channel.topic == TOPICS[0]:
-            stamps_of_truth_log[stamp] = message.log_time
+    by_topic: dict[str, dict[float, object]] = {t: {} for t in TOPICS}
+    for channel, _, msg in RecordStream(path).decoded(set(TOPICS)):
+        if msg is not None:
+            by_topic[channel.topic][seconds(msg.header.stamp)] = msg
     ticks = sorted(set.intersection(*(set(v) for v in by_topic.values())))
     if not ticks:
         raise ValueError(f"{path}: no tick has ground truth, sensor state and gait reference together")
     truth = [by_topic[TOPICS[0]][t] for t in ticks]
     sensor = [by_topic[TOPICS[1]][t] for t in ticks]
     ref = [by_topic[TOPICS[2]][t] for t in ticks]
-    # Each tick's command: the last /cmd_vel logged before its ground truth (zero before any).
-    command_times = np.array([c[0] for c in commands], dtype=np.int64)
-    command_values = np.array([np.zeros(3)] + [c[1] for c in commands])
-    latest = np.searchsorted(command_times, [stamps_of_truth_log[t] for t in ticks], side="right")
-    v_cmd = command_values[latest]
     return Recording(
         t=np.array(ticks),
         position=np.array([vec(m.base_pose.position) for m in truth]),
@@ -100,7 +87,7 @@ def read_recording(path: Path) -> Recording:
         contact_ref=np.array([list(m.contact_ref) for m in ref], dtype=bool),
         phase=np.array([list(m.phase) for m in ref]),
         gait=np.array([m.gait for m in ref]),
-        v_cmd=v_cmd,
+        v_cmd=np.array([list(m.velocity_command) for m in ref]),
         qpos=np.array([list(m.qpos) for m in truth]),
         terrain=truth[0].terrain or "flat",
     )

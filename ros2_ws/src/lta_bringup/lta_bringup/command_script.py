@@ -23,10 +23,9 @@ from std_msgs.msg import String
 
 from lta_bgs.gaits import NAMES
 from lta_policies.commands import load_script, step_at
-from lta_sim import constants, conversions
+from lta_sim import constants, conversions, topics
 from lta_sim.inputs import RejectLog, stamp_problem
-from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
-from lta_sim.tick_node import MODE_QOS, TOPIC_MODE
+from lta_sim.node_runtime import NodeConfigError, qos_for, reliable_qos, run_node
 from lta_sim.ticks import SCRIPT, CommandMode, TickClock
 
 DEMO = Path(__file__).parent / "data" / "demo.yaml"
@@ -50,23 +49,23 @@ class CommandScriptNode(Node):
         self.mode: str | None = None  # as last announced
         self.clock = TickClock(int(round(self.control_dt * 1e9)))
         self.reject = RejectLog(self.get_logger().warning)
-        self.pub_cmd = self.create_publisher(Twist, "/cmd_vel", RELIABLE)
-        self.pub_script = self.create_publisher(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT,
-                                                latched_qos(conversions.VelocityCommand.QOS_DEPTH))
-        self.pub_mode = self.create_publisher(String, TOPIC_MODE, MODE_QOS)
+        self.pub_cmd = self.create_publisher(Twist, topics.CMD_VEL, RELIABLE)
+        self.pub_script = self.create_publisher(ScriptCommand, topics.SCRIPT_COMMAND,
+                                                qos_for(topics.SCRIPT_COMMAND))
+        self.pub_mode = self.create_publisher(String, topics.COMMAND_MODE, qos_for(topics.COMMAND_MODE))
         self.next_tick = 0  # index of the first tick no stamped command has gone out for
-        self.create_subscription(Clock, "/clock", self.on_clock, RELIABLE)
+        self.create_subscription(Clock, topics.CLOCK, self.on_clock, RELIABLE)
         self.get_logger().info(f"playing {path} ({self.steps[-1].t:g} s)")
 
     def on_clock(self, msg: Clock) -> None:
         if problem := stamp_problem(msg.clock):
-            self.reject("/clock", problem, "dropped")
+            self.reject(topics.CLOCK, problem, "dropped")
             return
         if self.clock.on_clock(conversions.nanoseconds(msg.clock)):
             self.get_logger().info("the bridge was reset: playing the script from its start")
             self.next_tick, self.gait = 0, None
         # count_publishers counts this node's own /cmd_vel publisher too.
-        mode = CommandMode.decide(self.count_publishers("/cmd_vel") - 1)
+        mode = CommandMode.decide(self.count_publishers(topics.CMD_VEL) - 1)
         if mode != self.mode:
             if self.mode is not None:
                 self.get_logger().info("script resumed: no other /cmd_vel publisher" if mode == SCRIPT

@@ -3,7 +3,7 @@
 ``lta_sim.bridge_node.BridgeNode`` with one more lockstep condition (``wait_for_recorder``): the
 bridge steps from tick t only once the recorder has written a /clock no more than
 ``RECORDER_LAG_TICKS`` ticks before t (the recorder echoes each /clock it writes on
-``lta_bringup.recorder.PROGRESS_TOPIC``). At ``--speed 0`` the run then goes as fast as the
+``lta_sim.topics.RECORDER_PROGRESS``). At ``--speed 0`` the run then goes as fast as the
 recorder as well as the controllers; at any speed a stalled recorder stalls the run instead of
 losing its messages. Tick 0 is published before the recorder can have matched the bridge; it is
 not answered until the recorder has it, so the bridge's heartbeat re-offers it. Real time never
@@ -13,13 +13,11 @@ waits (a robot does not wait for its logger). Why here and not in the bridge: do
 
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from lta_bringup.recorder import PROGRESS_TOPIC
-from lta_sim import conversions
+from lta_sim import conversions, topics
 from lta_sim.bridge_node import BridgeNode
-from lta_sim.node_runtime import run_node
+from lta_sim.node_runtime import qos_for, run_node
 
 # How far the bridge may run ahead of what the recorder has written. Every LTA publisher keeps
 # its last 10 messages for a subscriber that has not acknowledged them (node_runtime.reliable_qos),
@@ -44,8 +42,8 @@ class RecordedBridgeNode(BridgeNode):
                                   and self.core.heartbeat)  # lockstep only: real time never waits
         self.recorded_ns: int | None = None  # the newest /clock the recorder has written
         if self.wait_for_recorder:
-            self.create_subscription(Clock, PROGRESS_TOPIC, self.on_progress, QoSProfile(
-                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            self.create_subscription(Clock, topics.RECORDER_PROGRESS, self.on_progress,
+                                     qos_for(topics.RECORDER_PROGRESS))
 
     def on_progress(self, msg: Clock) -> None:
         # The latest, not the largest: after /lta/sim/reset the recorder's clock goes back with ours.

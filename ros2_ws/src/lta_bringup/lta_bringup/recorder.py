@@ -11,7 +11,7 @@ messages of the last flush period; the chunks before it stay readable
 (``python -m lta_bringup.bag recover`` finishes such a file).
 
 Nothing lost (docs/reliability.md, "Recordings lose nothing"): every /clock it has written is
-echoed on ``PROGRESS_TOPIC``; a lockstep bridge offers no tick far ahead of it
+echoed on ``topics.RECORDER_PROGRESS``; a lockstep bridge offers no tick far ahead of it
 (``lta_bringup.recorded_bridge``), and the stack's processes wait before they start until this
 recorder has matched their publishers (``lta_bringup.record_gate``).
 """
@@ -28,20 +28,20 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from lta_bringup.msg_definitions import DefinitionNotFound, full_definition
-from lta_sim.node_runtime import NodeConfigError, run_node
+from lta_sim.node_runtime import NodeConfigError, qos_for, run_node
+from lta_sim import topics
 
 DEFAULT_TOPIC_PREFIXES = ("/lta/",)
-DEFAULT_TOPICS = ("/cmd_vel", "/clock")
+DEFAULT_TOPICS = (topics.CMD_VEL, topics.CLOCK)
 RECORD_DEPTH = 1000  # deep queue: a slow write must not drop messages
 NODE_NAME = "lta_recorder"
 # The newest /clock written (its bytes, echoed): what a lockstep bridge waits for. Latched, so a
 # bridge that subscribes late still learns it; not itself recorded.
-PROGRESS_TOPIC = "/lta/recorder/progress"
 
 
-def records(topic: str, prefixes=DEFAULT_TOPIC_PREFIXES, topics=DEFAULT_TOPICS) -> bool:
+def records(topic: str, prefixes=DEFAULT_TOPIC_PREFIXES, extra_topics=DEFAULT_TOPICS) -> bool:
     """Whether the recorder records ``topic`` (the one rule, also used by the record gate)."""
-    return topic != PROGRESS_TOPIC and (topic in topics or topic.startswith(tuple(prefixes)))
+    return topic != topics.RECORDER_PROGRESS and (topic in extra_topics or topic.startswith(tuple(prefixes)))
 
 
 def qos_yaml(profiles) -> str:
@@ -104,8 +104,7 @@ class Recorder(Node):
         # After SIGINT, keep writing what the subscriptions have already received.
         self.drain_seconds = float(self.declare_parameter("drain_seconds", 0.5).value)
         self.pub_progress = self.create_publisher(
-            Clock, PROGRESS_TOPIC, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            Clock, topics.RECORDER_PROGRESS, qos_for(topics.RECORDER_PROGRESS))
 
         self.discover()
         self.create_timer(discovery_period, self.discover)
@@ -168,7 +167,7 @@ class Recorder(Node):
             data=data, sequence=self.counts[topic],
         )
         self.counts[topic] += 1
-        if topic == "/clock":
+        if topic == topics.CLOCK:
             self.pub_progress.publish(data)  # the same type: the bytes go out as they came
 
     def flush(self) -> None:

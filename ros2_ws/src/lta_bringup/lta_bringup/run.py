@@ -47,7 +47,7 @@ REGISTRY: dict[str, NodeSpec] = {
                        "MuJoCo A1 simulation: sensors out, joint commands in"),
     "estimator": NodeSpec("lta_estimator.node", "EstimatorNode", "state estimator: SensorState -> RobotState"),
     "bgs": NodeSpec("lta_bgs.node", "GaitSchedulerNode",
-                    "bio-inspired gait scheduler: RobotState, /cmd_vel, gait -> GaitReference"),
+                    "bio-inspired gait scheduler: RobotState, GaitCommand (gait and velocity command) -> GaitReference"),
     "selector": NodeSpec("lta_policies.gait_selector_node", "GaitSelectorNode",
                          "gait selection (π_G's home): froude or fixed rule, override"),
     "policy": NodeSpec("lta_policies.locomotion_node", "LocomotionPolicyNode",

@@ -15,9 +15,10 @@ import argparse
 import sys
 from dataclasses import dataclass, replace
 
-from lta_bgs.gaits import NAMES, NUM_GAITS
+from lta_bgs.gaits import AUTO, NAMES, NUM_GAITS
 from lta_bgs.scheduler import BGSParams
-from lta_policies.commands import AUTO
+from lta_sim import topics
+
 PUBLISH_HZ = 20.0
 
 
@@ -69,8 +70,8 @@ def run_keyboard(step: float) -> int:
     apply_discovery_defaults()
     rclpy.init()
     node = rclpy.create_node("lta_teleop")
-    pub_cmd = node.create_publisher(Twist, "/cmd_vel", reliable_qos())
-    pub_gait = node.create_publisher(GaitCommand, "/lta/gait_override", reliable_qos())
+    pub_cmd = node.create_publisher(Twist, topics.CMD_VEL, reliable_qos())
+    pub_gait = node.create_publisher(GaitCommand, topics.GAIT_OVERRIDE, reliable_qos())
 
     def loop(screen) -> None:
         curses.curs_set(0)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from lta_bgs.scheduler import BGSParams
-from lta_sim import constants
+from lta_sim import constants, topics
 from lta_sim.model import A1_URDF
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import serialize_dynamic
@@ -35,20 +35,14 @@ from lta_bringup.bag import RecordStream
 from lta_bringup.msg_definitions import full_definition
 from lta_bringup.recorder import qos_yaml
 
-TRUTH_TOPIC = "/lta/sim/ground_truth"
-REFERENCE_TOPIC = "/lta/gait_reference"
-DESCRIPTION_TOPIC = "/robot_description"
-TF_TOPIC = "/tf"
-TF_STATIC_TOPIC = "/tf_static"
-MARKER_TOPIC = "/lta/viz/markers"
 ADDED = {
-    DESCRIPTION_TOPIC: "std_msgs/msg/String",
-    TF_STATIC_TOPIC: "tf2_msgs/msg/TFMessage",
-    TF_TOPIC: "tf2_msgs/msg/TFMessage",
-    MARKER_TOPIC: "visualization_msgs/msg/MarkerArray",
+    topics.ROBOT_DESCRIPTION: "std_msgs/msg/String",
+    topics.TF_STATIC: "tf2_msgs/msg/TFMessage",
+    topics.TF: "tf2_msgs/msg/TFMessage",
+    topics.VIZ_MARKERS: "visualization_msgs/msg/MarkerArray",
 }
 # Latched like robot_state_publisher's, so a late subscriber of a replay still gets them.
-LATCHED = (DESCRIPTION_TOPIC, TF_STATIC_TOPIC)
+LATCHED = (topics.ROBOT_DESCRIPTION, topics.TF_STATIC)
 
 DESCRIPTIONS = ("primitives", "package")
 # package://a1/meshes/trunk.obj resolves with the pybullet wheel's pybullet_data/ as package path.
@@ -84,12 +78,12 @@ def _ns(stamp) -> int:
 def read_tracks(path: Path) -> Tracks:
     """Ground truth and gait references of a recording as arrays."""
     truth, reference = [], []
-    for channel, message, msg in RecordStream(path).decoded({TRUTH_TOPIC, REFERENCE_TOPIC}):
+    for channel, message, msg in RecordStream(path).decoded({topics.GROUND_TRUTH, topics.GAIT_REFERENCE}):
         if msg is None:
             raise ValueError(f"{path}: {channel.topic} was recorded without a definition")
-        (truth if channel.topic == TRUTH_TOPIC else reference).append((message.log_time, msg))
+        (truth if channel.topic == topics.GROUND_TRUTH else reference).append((message.log_time, msg))
     if not truth:
-        raise ValueError(f"{path} has no {TRUTH_TOPIC}: bag viz needs the simulator's ground truth")
+        raise ValueError(f"{path} has no {topics.GROUND_TRUTH}: bag viz needs the simulator's ground truth")
     msgs = [m for _, m in truth]
     pose = [m.base_pose for m in msgs]
     track = viz_scene.TruthTrack(
@@ -187,13 +181,13 @@ def added_messages(tracks: Tracks, description: str, apex: float) -> Iterator[tu
               (viz_scene.WORLD_FRAME, viz_scene.BASE_YAW_FRAME, *_split(scene.base_yaw))]
     moving += [(j.parent, j.child, *_split(joints[j.name])) for j in tree.joints if j.movable]
     start = play_ns[0]
-    yield start, DESCRIPTION_TOPIC, {"data": robot_description(description)}
-    yield start, TF_STATIC_TOPIC, {"transforms": [
+    yield start, topics.ROBOT_DESCRIPTION, {"data": robot_description(description)}
+    yield start, topics.TF_STATIC, {"transforms": [
         _transform(start, j.parent, j.child, *_split(j.origin)) for j in tree.fixed_joints]}
     for t, ns in enumerate(play_ns):
-        yield ns, TF_TOPIC, {"transforms": [
+        yield ns, topics.TF, {"transforms": [
             _transform(ns, parent, child, xyz[t], wxyz[t]) for parent, child, xyz, wxyz in moving]}
-        yield ns, MARKER_TOPIC, markers(t, ns, truth, scene)
+        yield ns, topics.VIZ_MARKERS, markers(t, ns, truth, scene)
 
 
 def write_viz(source: Path, out: Path, description: str = "primitives") -> dict[str, int]:
@@ -201,11 +195,11 @@ def write_viz(source: Path, out: Path, description: str = "primitives") -> dict[
     number of messages written per added topic."""
     if out.exists() and source.resolve() == out.resolve():
         raise ValueError("the output must be a new file, not the recording itself")
-    topics, log_ns = set(), []
+    seen, log_ns = set(), []
     for _, channel, message in RecordStream(source).messages():
-        topics.add(channel.topic)
+        seen.add(channel.topic)
         log_ns.append(message.log_time)
-    present = sorted(topics & set(ADDED))
+    present = sorted(seen & set(ADDED))
     if present:
         raise ValueError(f"{source} already has {', '.join(present)}: run viz on the recorder's file")
     tracks = read_tracks(source)

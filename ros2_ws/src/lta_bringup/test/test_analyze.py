@@ -21,7 +21,9 @@ TICKS, DT, SPEED = 200, 0.01, 0.5
 
 
 def write_walk(path):
-    """A robot walking straight at exactly the commanded 0.5 m/s, contacts as referenced."""
+    """A robot walking straight at exactly the commanded 0.5 m/s, contacts as referenced. /cmd_vel
+    asks for more, as a teleop beyond the scheduler's limits would: the command of a tick is the
+    one its GaitReference was built for."""
     with open(path, "wb") as stream:
         writer = Writer(stream)
         writer.start(profile="ros2")
@@ -41,8 +43,9 @@ def write_walk(path):
             truth.base_twist.linear.x = truth.base_linear_velocity_body.x = SPEED
             truth.qpos = [SPEED * t, 0.0, 0.28, 1.0, 0.0, 0.0, 0.0, *C.NOMINAL_Q]
             sensor = SensorState(tau=np.full(12, 2.0), q_dot=np.full(12, 1.0))
-            ref = GaitReference(contact_ref=contacts, gait=TROT, phase=np.full(4, (t / 0.4) % 1.0))
-            cmd = twist_msg(SPEED, 0.0, 0.0)
+            ref = GaitReference(contact_ref=contacts, gait=TROT, phase=np.full(4, (t / 0.4) % 1.0),
+                                velocity_command=[SPEED, 0.0, 0.0])
+            cmd = twist_msg(SPEED + 1.0, 0.0, 0.0)
             for msg in (truth, sensor, ref):
                 msg.header.stamp = stamp(t)
             log_ns = int(t * 1e9) + 1000

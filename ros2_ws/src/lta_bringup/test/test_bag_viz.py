@@ -68,7 +68,7 @@ def test_the_copy_decodes_with_rosbags_too(viz_file):
             reader.deserialize(raw, connection.msgtype)
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
     assert {t: types[t] for t in viz.ADDED} == viz.ADDED
-    assert counts["/tf"] == counts["/lta/viz/markers"] == counts[viz.TRUTH_TOPIC] == 152
+    assert counts["/tf"] == counts["/lta/viz/markers"] == counts["/lta/sim/ground_truth"] == 152
     assert counts["/tf_static"] == counts["/robot_description"] == 1
 
 
@@ -82,7 +82,7 @@ def test_the_tf_definition_needs_no_tf2_msgs_package():
 
 def test_playback_runs_in_simulated_time(decoded):
     times = sorted(t for messages in decoded.values() for t, _ in messages)
-    truth = decoded[viz.TRUTH_TOPIC]
+    truth = decoded["/lta/sim/ground_truth"]
     assert times[0] == truth[0][0] and times[-1] >= truth[-1][0]
     for log_time, msg in truth:       # the recorder's wall-clock receive times are gone
         assert log_time == ns(msg.header.stamp)
@@ -98,7 +98,7 @@ def test_every_link_reaches_world_and_the_toes_are_the_true_feet(decoded):
     tree = robot_model.parse_urdf(decoded["/robot_description"][0][1].data)
     static = {t.child_frame_id: (t.header.frame_id, matrix(t.transform))
               for t in decoded["/tf_static"][0][1].transforms}
-    truth = {ns(m.header.stamp): m for _, m in decoded[viz.TRUTH_TOPIC]}
+    truth = {ns(m.header.stamp): m for _, m in decoded["/lta/sim/ground_truth"]}
     for log_time, msg in decoded["/tf"]:
         edges = dict(static)
         edges.update({t.child_frame_id: (t.header.frame_id, matrix(t.transform)) for t in msg.transforms})
@@ -122,8 +122,8 @@ def test_every_link_reaches_world_and_the_toes_are_the_true_feet(decoded):
 
 
 def test_markers_show_the_true_feet_and_the_reference(decoded):
-    truth = {ns(m.header.stamp): m for _, m in decoded[viz.TRUTH_TOPIC]}
-    references = {ns(m.header.stamp): m for _, m in decoded[viz.REFERENCE_TOPIC]}
+    truth = {ns(m.header.stamp): m for _, m in decoded["/lta/sim/ground_truth"]}
+    references = {ns(m.header.stamp): m for _, m in decoded["/lta/gait_reference"]}
     colour = {True: viz.STANCE_RGB, False: viz.SWING_RGB}
     for log_time, msg in decoded["/lta/viz/markers"]:
         by_name = {m.ns: m for m in msg.markers}

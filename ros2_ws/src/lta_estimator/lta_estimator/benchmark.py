@@ -45,6 +45,7 @@ from lta_estimator.noise import add_sensor_noise
 from lta_sim.rotations import quat_to_matrix
 from lta_sim.constants import CONTROL_DT, KD, KP, NOMINAL_Q, NUM_JOINTS
 from lta_sim.state import SensorData
+from lta_sim import topics
 
 MOTIONS = ("stand", "push", "drop", "sweep", "sag")
 HOLD_KP, HOLD_KD = 40.0, 1.5                         # [N m/rad], [N m s/rad]
@@ -57,8 +58,6 @@ SWEEP_FREQUENCY = np.array([0.7, 0.5, 0.5])
 SWEEP_LEG_PHASE = np.array([0.0, 0.0, 0.25, 0.25]) * np.pi
 FIRST_EVENT = 1.0                                    # pushes and drops start after this [s]
 
-SENSOR_TOPIC = "/lta/sensor_state"
-TRUTH_TOPIC = "/lta/sim/ground_truth"
 
 
 @dataclass
@@ -177,14 +176,14 @@ def read_mcap(path: str) -> tuple[list, list]:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    found = {SENSOR_TOPIC: {}, TRUTH_TOPIC: {}}
+    found = {topics.SENSOR_STATE: {}, topics.GROUND_TRUTH: {}}
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(topics=list(found)):
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             found[channel.topic][stamp] = msg
-    stamps = sorted(set(found[SENSOR_TOPIC]) & set(found[TRUTH_TOPIC]))
-    return [found[SENSOR_TOPIC][s] for s in stamps], [found[TRUTH_TOPIC][s] for s in stamps]
+    stamps = sorted(set(found[topics.SENSOR_STATE]) & set(found[topics.GROUND_TRUTH]))
+    return [found[topics.SENSOR_STATE][s] for s in stamps], [found[topics.GROUND_TRUTH][s] for s in stamps]
 
 
 def replay(sensors: list, truths: list, noise_scale: float, seed: int) -> tuple[Scores, float]:
@@ -233,7 +232,7 @@ def main(argv: list[str] | None = None) -> None:
         noise = 0.0 if args.noise_scale is None else args.noise_scale
         sensors, truths = read_mcap(args.mcap)
         if not sensors:
-            raise SystemExit(f"{args.mcap}: no {SENSOR_TOPIC} and {TRUTH_TOPIC} with equal stamps")
+            raise SystemExit(f"{args.mcap}: no {topics.SENSOR_STATE} and {topics.GROUND_TRUTH} with equal stamps")
         scores, dt = replay(sensors, truths, noise, args.seed)
         print(f"{args.mcap}: {len(sensors)} paired samples, dt {dt * 1e3:.1f} ms, "
               f"noise x{noise:g}")

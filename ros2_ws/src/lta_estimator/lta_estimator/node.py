@@ -12,7 +12,7 @@ from lta_msgs.msg import GaitReference, RobotState, SensorState
 from rclpy.node import Node
 
 from lta_estimator.estimator import EstimatedState, StateEstimator
-from lta_sim import constants, conversions
+from lta_sim import constants, conversions, topics
 from lta_sim.inputs import Problem, RejectLog, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 from lta_sim.tick_node import TickInputs
@@ -62,12 +62,12 @@ class EstimatorNode(Node):
         self.was_valid = False
         self.reject = RejectLog(self.get_logger().warning)
 
-        self.pub = self.create_publisher(RobotState, "/lta/robot_state", RELIABLE)
+        self.pub = self.create_publisher(RobotState, topics.ROBOT_STATE, RELIABLE)
         self.ticks = TickInputs(self, self.reject, 1.0 / control_rate, ("sensor",),
                                 on_episode=self.new_episode)
-        self.create_subscription(SensorState, "/lta/sensor_state", self.on_sensor, RELIABLE)
+        self.create_subscription(SensorState, topics.SENSOR_STATE, self.on_sensor, RELIABLE)
         if self.use_prior:
-            self.create_subscription(GaitReference, "/lta/gait_reference", self.on_reference, RELIABLE)
+            self.create_subscription(GaitReference, topics.GAIT_REFERENCE, self.on_reference, RELIABLE)
 
     def new_episode(self) -> None:
         """The bridge was reset: the robot re-spawned, so the filters start over."""
@@ -78,20 +78,20 @@ class EstimatorNode(Node):
         # The estimator reads only the contacts (booleans) and the stamp, which must be a tick
         # the bridge offered: a reference from the future or the last episode is no prior.
         if problem := stamp_problem(msg.header.stamp):
-            self.reject("/lta/gait_reference", problem, "keeping the last contact prior")
+            self.reject(topics.GAIT_REFERENCE, problem, "keeping the last contact prior")
             return
         if cause := self.ticks.core.clock.window_problem(conversions.nanoseconds(msg.header.stamp)):
-            self.reject("/lta/gait_reference", Problem(cause), "keeping the last contact prior")
+            self.reject(topics.GAIT_REFERENCE, Problem(cause), "keeping the last contact prior")
             return
         self.prior = np.asarray(msg.contact_ref, dtype=float)[None]
 
     def on_sensor(self, msg: SensorState) -> None:
         # Only the stamp is checked here: the core cleans bad values and names them (a reset).
-        if self.ticks.receive("/lta/sensor_state", "sensor", msg) is None:
+        if self.ticks.receive(topics.SENSOR_STATE, "sensor", msg) is None:
             return
         state, diagnostics = self.core.update(conversions.sensor_data(msg), contact_prior=self.prior)
         for reason in diagnostics.reasons:
-            self.reject("/lta/sensor_state", Problem(reason), "filter reset, estimate invalid until it converges")
+            self.reject(topics.SENSOR_STATE, Problem(reason), "filter reset, estimate invalid until it converges")
         valid = bool(state.valid[0])
         if valid != self.was_valid:
             self.get_logger().info("estimate valid" if valid else "estimate invalid while the filter converges")

@@ -38,7 +38,7 @@ def test_mcap_recording_is_read_and_replayed(tmp_path, motion):
             sensor = add_sensor_noise(sensor, rng)
             ns = 10**9 + k * int(CONTROL_DT * 1e9)
             header = {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": "base"}
-            writer.write_message(benchmark.SENSOR_TOPIC, sensor_schema, {
+            writer.write_message("/lta/sensor_state", sensor_schema, {
                 "header": header,
                 **{name: getattr(sensor, name)[0].tolist()
                    for name in ("gyro", "accelerometer", "q", "q_dot", "tau", "foot_force")},
@@ -51,7 +51,7 @@ def test_mcap_recording_is_read_and_replayed(tmp_path, motion):
             half = np.arccos(np.clip(g[2], -1, 1)) / 2
             axis = axis / max(np.linalg.norm(axis), 1e-12) * np.sin(half)
             v = truth.v_body[0]
-            writer.write_message(benchmark.TRUTH_TOPIC, truth_schema, {
+            writer.write_message("/lta/sim/ground_truth", truth_schema, {
                 "header": header,
                 "base_pose": {
                     "position": {"x": 0.0, "y": 0.0, "z": float(truth.height[0])},

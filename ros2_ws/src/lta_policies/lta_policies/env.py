@@ -322,7 +322,14 @@ class LocomotionEnv:
 
     def _schedule(self, active: np.ndarray | None = None):
         s = self.state
-        return self.scheduler.step(self.v_cmd, self.gait, s.v_body, s.omega_body, s.base_height, active=active)
+        out = self.scheduler.step(self.v_cmd, self.gait, s.v_body, s.omega_body, s.base_height, active=active)
+        # The scheduler would keep the last command in place of a non-finite one, as it must in the
+        # stack; in training that is a broken command source, which must not pass unseen.
+        bad = np.flatnonzero(out.diagnostics.command_rejected)
+        if len(bad):
+            raise FloatingPointError(f"non-finite velocity command v_cmd from the command source (robots "
+                                     f"{', '.join(map(str, bad[:8]))})")
+        return out
 
     def _observe(self) -> TensorDict:
         # The command as the scheduler took it (validated, within BGSParams.max_command), which the

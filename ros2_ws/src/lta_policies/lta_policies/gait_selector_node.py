@@ -5,9 +5,11 @@ Selectors (parameter ``selector``):
   number Fr = |v_cmd|^2 / (g h): stand at (near) zero command, trot below ``run_froude``, run above.
 - ``fixed:<gait>``: always that gait (e.g. ``fixed:bound``); stand at zero command.
 - ``learned``: π_G. No π_G has been trained yet, so this selector refuses to start.
-A GaitCommand on /lta/gait_override wins while set; one with gait AUTO releases it. A command
-script's gait (lta_msgs/ScriptCommand) comes next. The selector is where the velocity command
-enters each tick: GaitCommand carries it on to the scheduler, and GaitReference to π_L.
+A lost state estimate wins over everything: while RobotState.valid is false after having been
+true in this episode, the selector requests stand (lta_policies.stand_hold). Then a GaitCommand
+on /lta/gait_override wins while set; one with gait AUTO releases it. A command script's gait
+(lta_msgs/ScriptCommand) comes next. The selector is where the velocity command enters the stack,
+once: GaitCommand carries it on to the scheduler, and GaitReference to π_L.
 """
 
 from __future__ import annotations
@@ -20,9 +22,10 @@ from rclpy.node import Node
 from lta_bgs.gaits import NAMES, STAND, parse_gait
 from lta_bgs.validation import gait_id_problem
 from lta_policies.commands import RUN_FROUDE, froude_gait, is_still
-from lta_sim import constants, conversions
+from lta_policies.stand_hold import StandHold
+from lta_sim import constants, conversions, topics
 from lta_sim.inputs import RejectLog, non_finite_problem, stamp_problem
-from lta_sim.node_runtime import NodeConfigError, latched_qos, reliable_qos, run_node
+from lta_sim.node_runtime import NodeConfigError, qos_for, reliable_qos, run_node
 from lta_sim.tick_node import ModeFollower, TickInputs
 
 RELIABLE = reliable_qos()
@@ -57,24 +60,25 @@ class GaitSelectorNode(Node):
         self.override: int | None = None
         self.last: int | None = None
         self.reject = RejectLog(self.get_logger().warning)
-        self.pub = self.create_publisher(GaitCommand, "/lta/gait_command", RELIABLE)
+        self.stand_hold = StandHold()
+        self.pub = self.create_publisher(GaitCommand, topics.GAIT_COMMAND, RELIABLE)
         self.ticks = TickInputs(self, self.reject, 1.0 / control_rate, ("state",),
                                 on_episode=self.new_episode)
         self.command_mode = ModeFollower(self, self.reject, wait_for_script, on_change=self.release_held)
-        self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
-        self.create_subscription(Twist, "/cmd_vel", self.on_cmd_vel, RELIABLE)
-        self.create_subscription(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT,
-                                 self.on_script, latched_qos(conversions.VelocityCommand.QOS_DEPTH))
-        self.create_subscription(GaitCommand, "/lta/gait_override", self.on_override, RELIABLE)
+        self.create_subscription(RobotState, topics.ROBOT_STATE, self.on_state, RELIABLE)
+        self.create_subscription(Twist, topics.CMD_VEL, self.on_cmd_vel, RELIABLE)
+        self.create_subscription(ScriptCommand, topics.SCRIPT_COMMAND, self.on_script,
+                                 qos_for(topics.SCRIPT_COMMAND))
+        self.create_subscription(GaitCommand, topics.GAIT_OVERRIDE, self.on_override, RELIABLE)
         self.get_logger().info(f"gait selector '{selector}'")
 
     def on_cmd_vel(self, msg: Twist) -> None:
         if problem := self.command.on_twist(msg):
-            self.reject("/cmd_vel", problem, "keeping the last command")
+            self.reject(topics.CMD_VEL, problem, "keeping the last command")
 
     def on_script(self, msg: ScriptCommand) -> None:
         """A bad field is replaced, not the message dropped: lockstep waits for every scripted tick."""
-        topic = conversions.VelocityCommand.TOPIC_SCRIPT
+        topic = topics.SCRIPT_COMMAND
         if problem := stamp_problem(msg.header.stamp):
             self.reject(topic, problem, "dropped")
             return
@@ -98,10 +102,11 @@ class GaitSelectorNode(Node):
     def new_episode(self) -> None:
         """The bridge was reset: a held tick belongs to the last episode (the override stays)."""
         self.held = self.last = None
+        self.stand_hold.new_episode()
 
     def on_override(self, msg: GaitCommand) -> None:
         if problem := gait_id_problem(msg.gait, (GaitCommand.AUTO,)):
-            self.reject("/lta/gait_override", problem, "the override is unchanged")
+            self.reject(topics.GAIT_OVERRIDE, problem, "the override is unchanged")
         elif msg.gait == GaitCommand.AUTO:
             if self.override is not None:
                 self.get_logger().info(f"override released: back to '{self.selector}'")
@@ -110,7 +115,9 @@ class GaitSelectorNode(Node):
             self.override = int(msg.gait)
             self.get_logger().info(f"override: {NAMES[msg.gait]}")
 
-    def choose(self, v_cmd: np.ndarray, scripted: int) -> tuple[int, int]:
+    def choose(self, v_cmd: np.ndarray, scripted: int, hold_stand: bool) -> tuple[int, int]:
+        if hold_stand:
+            return STAND, GaitCommand.SOURCE_RULE
         if self.override is not None:
             return self.override, GaitCommand.SOURCE_OVERRIDE
         if scripted != GaitCommand.AUTO:
@@ -120,9 +127,9 @@ class GaitSelectorNode(Node):
         return froude_gait(v_cmd, self.run_froude), GaitCommand.SOURCE_RULE
 
     def on_state(self, msg: RobotState) -> None:
-        # The selector reads only the stamp of the state: its other fields are the scheduler's
-        # and π_L's to check.
-        if self.ticks.receive("/lta/robot_state", "state", msg) is None:
+        # The selector reads only the stamp and the validity of the state: its other fields are
+        # the scheduler's and π_L's to check.
+        if self.ticks.receive(topics.ROBOT_STATE, "state", msg) is None:
             return
         if self.command_mode.scripted and not self.command.has_script(msg.header.stamp):
             self.held = msg  # answered when the script's command for this tick arrives
@@ -132,9 +139,10 @@ class GaitSelectorNode(Node):
             self.get_logger().warning(f"no /cmd_vel for {self.command.TWIST_TIMEOUT_S:g} s: commanding zero velocity")
         self.reported_timeout = timed_out
         v_cmd, scripted = self.command.at(msg.header.stamp, self.command_mode.scripted)
-        gait, source = self.choose(v_cmd, scripted)
+        hold_stand = self.stand_hold.update(msg.valid)
+        gait, source = self.choose(v_cmd, scripted, hold_stand)
         if gait != self.last:
-            self.get_logger().info(f"gait: {NAMES[gait]}")
+            self.get_logger().info(f"gait: {NAMES[gait]}{' (the state estimate was lost)' if hold_stand else ''}")
             self.last = gait
         command = GaitCommand(gait=gait, source=source, velocity_command=v_cmd.astype(float))
         command.header.stamp = msg.header.stamp

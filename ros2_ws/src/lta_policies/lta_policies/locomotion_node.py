@@ -3,8 +3,9 @@
 One action per GaitReference (the scheduler answers each RobotState with one), computed from
 the RobotState of the same stamp and stamped with it, so the lockstep bridge can match it to
 its tick. The velocity command is the one the scheduler built the reference for (it travels in
-GaitReference), so π_L and the scheduler never disagree about it. The observation and the action mapping are ``lta_policies.observation``'s, the same
-functions the training env uses.
+GaitReference), so π_L and the scheduler never disagree about it. The observation and the action
+mapping are ``lta_policies.observation``'s, the same functions the training env uses. While the
+state estimate is lost (lta_policies.stand_hold), the node holds the nominal stand pose instead.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from lta_policies import SHIPPED_LOCOMOTION_POLICY
 from lta_bgs.validation import gait_reference_problem
 from lta_policies.observation import joint_targets, locomotion_observation, non_finite_terms
 from lta_policies.policy_file import DEFAULT_VARIANT, load_policy
-from lta_sim import constants, conversions
+from lta_policies.stand_hold import StandHold
+from lta_sim import constants, conversions, topics
 from lta_sim.inputs import Problem, RejectLog, robot_state_problem
 from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
 from lta_sim.tick_node import TickInputs
@@ -45,19 +47,22 @@ class LocomotionPolicyNode(Node):
         except ValueError as error:
             raise NodeConfigError(str(error)) from error
         self.reject = RejectLog(self.get_logger().warning)
-        self.pub = self.create_publisher(JointCommand, "/lta/joint_command", RELIABLE)
+        self.stand_hold = StandHold()
+        self.holding = False
+        self.pub = self.create_publisher(JointCommand, topics.JOINT_COMMAND, RELIABLE)
         # A re-offered tick is answered again when its GaitReference, the later of the two, comes back.
         self.ticks = TickInputs(self, self.reject, 1.0 / control_rate,
-                                ("state", "reference"), replay_on="reference")
-        self.create_subscription(RobotState, "/lta/robot_state", self.on_state, RELIABLE)
-        self.create_subscription(GaitReference, "/lta/gait_reference", self.on_reference, RELIABLE)
+                                ("state", "reference"), replay_on="reference",
+                                on_episode=self.stand_hold.new_episode)
+        self.create_subscription(RobotState, topics.ROBOT_STATE, self.on_state, RELIABLE)
+        self.create_subscription(GaitReference, topics.GAIT_REFERENCE, self.on_reference, RELIABLE)
         self.get_logger().info(f"π_L ({self.variant}) from {path}")
 
     def on_state(self, msg: RobotState) -> None:
-        self.act_when_complete(self.ticks.receive("/lta/robot_state", "state", msg))
+        self.act_when_complete(self.ticks.receive(topics.ROBOT_STATE, "state", msg))
 
     def on_reference(self, msg: GaitReference) -> None:
-        self.act_when_complete(self.ticks.receive("/lta/gait_reference", "reference", msg))
+        self.act_when_complete(self.ticks.receive(topics.GAIT_REFERENCE, "reference", msg))
 
     def act_when_complete(self, tick: dict | None) -> None:
         if tick is not None:
@@ -69,11 +74,20 @@ class LocomotionPolicyNode(Node):
     def act(self, state: RobotState, ref: GaitReference, t: float) -> JointCommand:
         """π_L's command for the tick; damping when an input or the action is unusable (the tick
         is still answered, so lockstep goes on and the bridge never holds a stale target)."""
-        for topic, problem in (("/lta/robot_state", robot_state_problem(state)),
-                               ("/lta/gait_reference", gait_reference_problem(ref))):
+        for topic, problem in ((topics.ROBOT_STATE, robot_state_problem(state)),
+                               (topics.GAIT_REFERENCE, gait_reference_problem(ref))):
             if problem:
                 self.reject(topic, problem, "damping this tick")
                 return damping_command(t)
+        hold = self.stand_hold.update(state.valid)
+        if hold != self.holding:
+            self.holding = hold
+            if hold:
+                self.get_logger().warning("the state estimate was lost: holding the stand pose until it is back")
+            else:
+                self.get_logger().info("the state estimate is back: π_L walks on")
+        if hold:
+            return conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, t)
         beta = beta_l(np.asarray(ref.contact_ref)[None], np.asarray(ref.foot_x_ref)[None],
                       np.asarray(ref.foot_y_ref)[None], np.asarray(ref.foot_z_ref)[None])
         v_cmd = np.asarray(ref.velocity_command, dtype=float)[None]  # what the scheduler used
@@ -81,7 +95,7 @@ class LocomotionPolicyNode(Node):
         with torch.inference_mode():
             action = self.actor(torch.as_tensor(obs, dtype=torch.float32)).numpy().astype(float)
         if not np.isfinite(action).all():  # finite inputs far outside training overflow the MLP
-            self.reject("/lta/joint_command", Problem("non-finite action", ", ".join(non_finite_terms(obs, self.variant))
+            self.reject(topics.JOINT_COMMAND, Problem("non-finite action", ", ".join(non_finite_terms(obs, self.variant))
                                                       or "finite observation"), "damping this tick")
             return damping_command(t)
         return conversions.joint_command_msg(joint_targets(action)[0], constants.KP, constants.KD, t)

@@ -152,7 +152,7 @@ def test_a_non_finite_observation_names_its_term_and_robots():
         def update(self, t):
             return np.full((len(t), 3), np.nan), np.ones(len(t), dtype=int)
 
-    with pytest.raises(FloatingPointError, match="non-finite observation term.*v_cmd"):
+    with pytest.raises(FloatingPointError, match="non-finite velocity command v_cmd.*robots 0, 1"):
         LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1), commands=NaNCommands())
 
 

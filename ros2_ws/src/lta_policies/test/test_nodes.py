@@ -100,3 +100,50 @@ def test_selector_rejects_bad_commands_and_times_out_to_zero(monkeypatch):
         pub_state.publish(standing_state(1))
         spin_until(executor, lambda: len(got) > 1)
         assert got[1].gait == STAND and list(got[1].velocity_command) == [0.0, 0.0, 0.0]
+
+
+def test_stand_hold_follows_a_lost_estimate_not_the_start_up_window():
+    from lta_policies.stand_hold import StandHold
+
+    hold = StandHold()
+    # Converging after a reset (as in every training episode), valid, lost, back, lost again.
+    valid = [False, False, True, True, False, False, True, False]
+    assert [hold.update(v) for v in valid] == [False, False, False, False, True, True, False, True]
+    hold.new_episode()
+    assert hold.update(False) is False
+
+
+def test_a_lost_estimate_makes_the_stack_hold_stand():
+    """Selector: stand wins over the rule and an override. π_L: the nominal stand pose, stiff."""
+    def state(k: int, valid: bool) -> RobotState:
+        msg = standing_state(k)
+        msg.valid = valid
+        return msg
+
+    pattern = [False, True, True, False, False, True]   # start-up, walking, lost, back
+    with in_process(GaitSelectorNode) as (executor, probe, selector):
+        got, pub_state, pub_override, pub_cmd, pub_clock = wire(
+            executor, probe, RELIABLE, (GaitCommand, "/lta/gait_command"), (RobotState, "/lta/robot_state"),
+            (GaitCommand, "/lta/gait_override"), (Twist, "/cmd_vel"), (Clock, "/clock"))
+        pub_cmd.publish(conversions.twist_msg(0.5, 0.0, 0.0))
+        pub_override.publish(GaitCommand(gait=BOUND))
+        spin_until(executor, lambda: selector.command.latest[0] == 0.5 and selector.override == BOUND)
+        for k, valid in enumerate(pattern):
+            offer(executor, pub_clock, k, selector)
+            pub_state.publish(state(k, valid))
+            spin_until(executor, lambda: len(got) > k)
+        assert [g.gait for g in got] == [BOUND, BOUND, BOUND, STAND, STAND, BOUND]
+    with in_process(LocomotionPolicyNode) as (executor, probe, policy):
+        commands, pub_state, pub_ref, pub_clock = wire(
+            executor, probe, RELIABLE, (JointCommand, "/lta/joint_command"), (RobotState, "/lta/robot_state"),
+            (GaitReference, "/lta/gait_reference"), (Clock, "/clock"))
+        for k, valid in enumerate(pattern):
+            offer(executor, pub_clock, k, policy)
+            ref = GaitReference(contact_ref=[True] * 4, velocity_command=[0.5, 0.0, 0.0])
+            ref.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
+            pub_ref.publish(ref)
+            pub_state.publish(state(k, valid))
+            spin_until(executor, lambda: len(commands) > k)
+        held = [np.array_equal(c.position, constants.NOMINAL_Q) and c.kp == constants.KP
+                for c in commands]
+        assert held == [False, False, False, True, True, False]   # π_L's own action otherwise

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from lta_bgs.gaits import RUN, STAND, TROT
+from lta_bgs.gaits import AUTO, RUN, STAND, TROT
 from lta_policies import SHIPPED_LOCOMOTION_POLICY, profiles
-from lta_policies.commands import AUTO, load_script
+from lta_policies.commands import load_script
 from lta_policies.evaluate import main as evaluate_main
 from lta_policies.ppo_config import load_actor
 

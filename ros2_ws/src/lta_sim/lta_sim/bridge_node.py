@@ -19,16 +19,15 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
-from lta_sim import constants, conversions
+from lta_sim import constants, conversions, topics
 from lta_sim.backend_interface import Backend, Viewable
 from lta_sim.bridge import HEARTBEAT_S, BridgeConfig, BridgeCore, Output
 from lta_sim.inputs import RejectLog, read_joint_command, stamp_problem
-from lta_sim.node_runtime import NodeConfigError, display_problem, latched_qos, reliable_qos, run_node
+from lta_sim.node_runtime import NodeConfigError, display_problem, qos_for, reliable_qos, run_node
 from lta_sim.terrain import TERRAINS
 from lta_sim.tick_node import ModeFollower, publishers_of
 
 RELIABLE = reliable_qos()
-TOPIC_COMMAND = "/lta/joint_command"
 COMMANDERS_CHECK_S = 1.0   # how often the publishers of joint commands are counted [s]
 
 
@@ -82,19 +81,19 @@ class BridgeNode(Node):
         self.core = BridgeCore(backend, config, may_step=self.may_step)
         self.reject = RejectLog(self.get_logger().warning)
 
-        self.pub_sensor = self.create_publisher(SensorState, "/lta/sensor_state", RELIABLE)
-        self.pub_imu = self.create_publisher(Imu, "/lta/imu", RELIABLE)
-        self.pub_joints = self.create_publisher(JointState, "/lta/joint_states", RELIABLE)
-        self.pub_truth = self.create_publisher(SimGroundTruth, "/lta/sim/ground_truth", RELIABLE)
-        self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE)
-        self.create_subscription(JointCommand, TOPIC_COMMAND, self.on_command, RELIABLE)
-        self.create_service(Trigger, "/lta/sim/reset", self.on_reset)
+        self.pub_sensor = self.create_publisher(SensorState, topics.SENSOR_STATE, RELIABLE)
+        self.pub_imu = self.create_publisher(Imu, topics.IMU, RELIABLE)
+        self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, RELIABLE)
+        self.pub_truth = self.create_publisher(SimGroundTruth, topics.GROUND_TRUTH, RELIABLE)
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, RELIABLE)
+        self.create_subscription(JointCommand, topics.JOINT_COMMAND, self.on_command, RELIABLE)
+        self.create_service(Trigger, topics.SIM_RESET, self.on_reset)
         # Whether the script drives is the player's to say (it pauses for teleop).
         self.command_mode = ModeFollower(self, self.reject, wait_for_script,
                                          on_change=lambda: self.emit(self.core.on_mode(self.command_mode.scripted)))
         if wait_for_script:
-            self.create_subscription(ScriptCommand, conversions.VelocityCommand.TOPIC_SCRIPT, self.on_announced,
-                                     latched_qos(conversions.VelocityCommand.QOS_DEPTH))
+            self.create_subscription(ScriptCommand, topics.SCRIPT_COMMAND, self.on_announced,
+                                     qos_for(topics.SCRIPT_COMMAND))
 
         self.viewer = None
         if viewer:
@@ -132,19 +131,19 @@ class BridgeNode(Node):
         targets, problems = read_joint_command(msg)
         if targets is None:
             kept = "the last valid command" if self.core.command is not None else "damping"
-            self.reject(TOPIC_COMMAND, problems[0], f"keeping {kept}", source=self.command_sources)
+            self.reject(topics.JOINT_COMMAND, problems[0], f"keeping {kept}", source=self.command_sources)
             return
         for problem in problems:
-            self.reject(TOPIC_COMMAND, problem, "applied clipped", source=self.command_sources, verb="clipped")
+            self.reject(topics.JOINT_COMMAND, problem, "applied clipped", source=self.command_sources, verb="clipped")
         self.emit(self.core.on_command(conversions.seconds(msg.header.stamp), targets))
 
     def command_sources(self) -> str:
-        return publishers_of(self, TOPIC_COMMAND)
+        return publishers_of(self, topics.JOINT_COMMAND)
 
     def on_announced(self, msg: ScriptCommand) -> None:
         # The bridge reads only the stamp (how far the script has announced); the selector checks the rest.
         if problem := stamp_problem(msg.header.stamp):
-            self.reject(conversions.VelocityCommand.TOPIC_SCRIPT, problem, "dropped")
+            self.reject(topics.SCRIPT_COMMAND, problem, "dropped")
             return
         self.emit(self.core.on_announced(conversions.seconds(msg.header.stamp)))
 
@@ -156,7 +155,7 @@ class BridgeNode(Node):
         return response
 
     def commanders(self) -> int:
-        return self.count_publishers(TOPIC_COMMAND)
+        return self.count_publishers(topics.JOINT_COMMAND)
 
     def may_step(self) -> bool:
         """One more lockstep condition, for a subclass to add (``BridgeCore``'s ``may_step``)."""

@@ -11,7 +11,7 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Quaternion, Twist
-from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth
+from lta_msgs.msg import GaitCommand, JointCommand, SensorState, SimGroundTruth
 from sensor_msgs.msg import Imu, JointState
 
 from lta_sim import constants
@@ -129,11 +129,6 @@ class VelocityCommand:
     latest Twist holds.
     """
 
-    TOPIC_SCRIPT = "/lta/script_command"
-    # Latched deeper than the script's lookahead: a node that starts late still gets every tick.
-    QOS_DEPTH = 200
-    NO_GAIT = 255  # GaitCommand.AUTO: the script leaves the gait to the selector
-
     # As ROS velocity controllers do: a Twist older than this no longer drives the robot.
     TWIST_TIMEOUT_S = 0.5
 
@@ -173,9 +168,9 @@ class VelocityCommand:
         return nanoseconds(stamp_msg) in self.scripted
 
     def at(self, stamp_msg: Time, scripted: bool = True) -> tuple[np.ndarray, int]:
-        """(v_cmd, scripted gait or NO_GAIT) for the tick ``stamp_msg``, from the script when
+        """(v_cmd, scripted gait or GaitCommand.AUTO) for the tick ``stamp_msg``, from the script when
         ``scripted`` and it has the tick, else the latest Twist (zero after a Twist timeout)."""
-        fallback = (self.current(), self.NO_GAIT)
+        fallback = (self.current(), GaitCommand.AUTO)
         return self.scripted.get(nanoseconds(stamp_msg), fallback) if scripted else fallback
 
     def current(self) -> np.ndarray:

@@ -47,6 +47,13 @@ def latched_qos(depth: int):
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def qos_for(topic: str):
+    """The QoS of one of LTA's topics (lta_sim.topics): latched where it says so, else reliable."""
+    from lta_sim.topics import LATCHED_DEPTH
+
+    return latched_qos(LATCHED_DEPTH[topic]) if topic in LATCHED_DEPTH else reliable_qos()
+
+
 class NodeConfigError(ValueError):
     """A node's parameters are invalid: the process prints one line and exits with code 2."""
 

@@ -13,13 +13,11 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from lta_sim import conversions
+from lta_sim import conversions, topics
 from lta_sim.inputs import Problem, RejectLog, stamp_problem
-from lta_sim.node_runtime import latched_qos, reliable_qos
+from lta_sim.node_runtime import qos_for, reliable_qos
 from lta_sim.ticks import SCRIPT, TELEOP, CommandMode, TickProtocol
 
-TOPIC_MODE = "/lta/command_mode"
-MODE_QOS = latched_qos(1)  # the latest announcement reaches a node that starts late
 
 
 def publishers_of(node: Node, topic: str) -> str:
@@ -37,11 +35,11 @@ class TickInputs:
                  replay_on: str | None = None, on_episode: Callable[[], None] = lambda: None) -> None:
         self.node, self.reject, self.on_episode = node, reject, on_episode
         self.core = TickProtocol(int(round(control_dt * 1e9)), parts, replay_on)
-        node.create_subscription(Clock, "/clock", self.on_clock, reliable_qos())
+        node.create_subscription(Clock, topics.CLOCK, self.on_clock, reliable_qos())
 
     def on_clock(self, msg: Clock) -> None:
         if problem := stamp_problem(msg.clock):
-            self.reject("/clock", problem, "dropped")
+            self.reject(topics.CLOCK, problem, "dropped")
             return
         if self.core.on_clock(conversions.nanoseconds(msg.clock)):
             self.node.get_logger().info(
@@ -81,7 +79,7 @@ class ModeFollower:
         self.node, self.reject, self.on_change = node, reject, on_change
         self.core = CommandMode(script_in_stack)
         if script_in_stack:
-            node.create_subscription(String, TOPIC_MODE, self.on_mode, MODE_QOS)
+            node.create_subscription(String, topics.COMMAND_MODE, self.on_mode, qos_for(topics.COMMAND_MODE))
 
     @property
     def scripted(self) -> bool:
@@ -90,7 +88,7 @@ class ModeFollower:
     def on_mode(self, msg: String) -> None:
         before = self.core.mode
         if not self.core.on_announced(msg.data):
-            self.reject(TOPIC_MODE, Problem("unknown command mode", f"{msg.data!r}, valid: {SCRIPT}, {TELEOP}"),
+            self.reject(topics.COMMAND_MODE, Problem("unknown command mode", f"{msg.data!r}, valid: {SCRIPT}, {TELEOP}"),
                         f"staying in {before}")
         elif self.core.mode != before:
             self.on_change()
