@@ -1,7 +1,10 @@
-"""Evaluate a trained π_L in the training env (batched, estimator in the loop, no ROS).
+"""Evaluate a trained π_L, or π_G, in the training env (batched, estimator in the loop, no ROS).
 
     python -m lta_policies.evaluate locomotion --policy PATH
         [--protocol fig3a|gaits|fig4|sideways|stops|fig3c] [--variant bio] [--out DIR] [--seed S] [--threads N]
+    python -m lta_policies.evaluate gait --protocol fig4|fig5 [--policy [NAME=]PI_G.pt ...] ...
+        (π_G: the paper's Figures 4 and 5, lta_policies.evaluate_gait; its options:
+        ``python -m lta_policies.evaluate gait --help``)
 
 ``fig3a`` (default): the paper's Figure 3a study (lta_policies.fig3a): a CSV with the authors'
 columns and a markdown table side by side with the paper's numbers, plus a per-gait table.
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -144,9 +148,15 @@ def run_profile(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    given = sys.argv[1:] if argv is None else list(argv)
+    if given[:1] == ["gait"]:   # π_G has its own options (lta_policies.evaluate_gait)
+        from lta_policies.evaluate_gait import main as evaluate_gait
+
+        return evaluate_gait(given[1:])
     parser = argparse.ArgumentParser(prog="python -m lta_policies.evaluate", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("policy_kind", choices=["locomotion"], metavar="locomotion", help="which policy: π_L")
+    parser.add_argument("policy_kind", choices=["locomotion", "gait"], metavar="{locomotion,gait}",
+                        help="which policy: locomotion = π_L; gait = π_G (its own options: evaluate gait --help)")
     parser.add_argument("--policy", type=Path, required=True,
                         help="deployment weights (e.g. lta_policies/data/pi_L_bio.pt) or a model_<it>.pt checkpoint")
     parser.add_argument("--protocol", choices=["fig3a", "gaits", "fig4", "sideways", "stops", "fig3c"],
@@ -164,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--terrains", default="flat,h1,h2,h3",
                         help="fig3a: the terrains to run, comma-separated (default: flat,h1,h2,h3)")
     args = parser.parse_args(argv)
+    if args.policy_kind == "gait":
+        parser.error("π_G's options follow the word gait: python -m lta_policies.evaluate gait [options]")
     if not args.policy.is_file():
         parser.error(f"no such file: {args.policy}")
     if args.protocol == "fig3a":

@@ -77,8 +77,12 @@ class ReplayCommands:
     def reset(self, ids: np.ndarray) -> None:
         """Replays run on the robot's clock: nothing to reset."""
 
+    def sample_index(self, t: np.ndarray) -> np.ndarray:
+        """(N,) the sample each robot's command is at, for its time t (N,)."""
+        return np.clip(np.searchsorted(self.times, np.round(t, 6), side="right") - 1, 0, len(self.times) - 1)
+
     def update(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        k = np.clip(np.searchsorted(self.times, np.round(t, 6), side="right") - 1, 0, len(self.times) - 1)
+        k = self.sample_index(t)
         self.v_cmd = self.series[np.arange(len(k)), k]
         self.gait = np.where(self.modes == AUTO, froude_gaits(self.v_cmd), self.modes)
         return self.v_cmd, self.gait
@@ -96,10 +100,13 @@ class Replay:
     external_work: np.ndarray
     contact_error: np.ndarray
     gait: np.ndarray              # (N, T) the scheduler's gait
+    commanded_gait: np.ndarray    # (N, T) the gait asked of the scheduler (held, the rule's or π_G's)
     base_height: np.ndarray
     tilt: np.ndarray              # (N, T, 2) roll, pitch [rad]
     foot_height: np.ndarray       # (N, T, 4) above the ground under each foot [m]
     base_x: np.ndarray            # (N, T) world x [m]
+    foot_force: np.ndarray        # (N, T, 4) normal contact force per foot [N] (noise-free sensor)
+    foot_contact: np.ndarray      # (N, T, 4) bool, simulator truth
     fell_at: np.ndarray           # (N,) tick of the first fall, or T
 
     def live(self) -> np.ndarray:
@@ -115,15 +122,18 @@ def roll_pitch(quaternion: np.ndarray) -> np.ndarray:
 
 
 def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds: float, seed: int,
-           threads: int) -> Replay:
-    """Run ``commands`` for ``seconds`` on ``terrain``, one robot per command row."""
+           threads: int, before_step=None) -> Replay:
+    """Run ``commands`` for ``seconds`` on ``terrain``, one robot per command row.
+
+    ``before_step(env)``, when given, is called before each control tick, with the env as the
+    last tick left it (lta_policies.gait_protocols: π_G chooses its rows' next gait there)."""
     n = len(commands.modes)
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed,
                                             episode_seconds=seconds + 1.0, terrain=terrain,
                                             randomization=NOMINAL), commands=commands)
     steps = int(round(seconds / env.dt))
     keys = ("v_cmd", "v_actual", "cot", "torque_saturation", "external_work", "contact_error", "gait",
-            "base_height", "tilt", "foot_height", "base_x")
+            "base_height", "tilt", "foot_height", "base_x", "commanded_gait", "foot_force", "foot_contact")
     out = {k: [] for k in keys}
     work = ExternalWork(n)
     fell_at = np.full(n, steps)
@@ -131,6 +141,8 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
     obs = env.get_observations()
     with torch.inference_mode():
         for k in range(steps):
+            if before_step is not None:
+                before_step(env)
             obs, _, done, extras = env.step(actor(obs["policy"]))
             fell = done.numpy() & ~extras["time_outs"].numpy()
             fell_at = np.where(fell & (fell_at == steps), k, fell_at)
@@ -152,9 +164,26 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
             out["tilt"].append(roll_pitch(truth.base_quaternion))
             out["foot_height"].append(truth.foot_position[..., 2] - truth.foot_ground_height - C.FOOT_RADIUS)
             out["base_x"].append(truth.base_position[:, 0].copy())
+            out["commanded_gait"].append(np.array(step.gait))
+            out["foot_force"].append(sensor.foot_force.copy())
+            out["foot_contact"].append(truth.foot_contact.copy())
     env.close()
     arrays = {k: np.stack(v, axis=1) for k, v in out.items()}
     return Replay(t=env.dt * np.arange(1, steps + 1), fell_at=fell_at, **arrays)
+
+
+def summarise_ticks(rec: Replay, i: int, ticks: np.ndarray) -> dict:
+    """The Figure 4 figures of robot i over the ticks ``ticks`` (T,) bool, at least one: the means
+    of CoT (where defined), τ_%, W_ext and contact error, and cmd_err (|x| + |y| + |yaw| mean errors)."""
+    err = np.abs(rec.v_actual[i, ticks] - rec.v_cmd[i, ticks]).mean(axis=0)
+    cot = rec.cot[i, ticks]
+    return {
+        "cot": float(np.nanmean(cot)) if np.isfinite(cot).any() else float("nan"),
+        "torque_saturation": float(rec.torque_saturation[i, ticks].mean()),
+        "external_work": float(rec.external_work[i, ticks].mean()),
+        "contact_error_pct": float(100 * rec.contact_error[i, ticks].mean()),
+        "cmd_err": float(err.sum()),
+    }
 
 
 def summarise(rec: Replay, i: int) -> dict:
@@ -164,41 +193,44 @@ def summarise(rec: Replay, i: int) -> dict:
     fell_at = {"fell_at_s": float(rec.t[rec.fell_at[i]]) if fell else None}
     if not live.any():
         return {"falls": 1, **fell_at}
-    err = np.abs(rec.v_actual[i, live] - rec.v_cmd[i, live]).mean(axis=0)
-    cot = rec.cot[i, live]
-    return {
-        "cot": float(np.nanmean(cot)) if np.isfinite(cot).any() else float("nan"),
-        "torque_saturation": float(rec.torque_saturation[i, live].mean()),
-        "external_work": float(rec.external_work[i, live].mean()),
-        "contact_error_pct": float(100 * rec.contact_error[i, live].mean()),
-        "cmd_err": float(err.sum()),
-        "falls": int(fell), **fell_at,
-    }
+    return {**summarise_ticks(rec, i, live), "falls": int(fell), **fell_at}
+
+
+def authors_figures(d: dict[str, np.ndarray]) -> dict:
+    """The Figure 4 figures of one of the authors' files (``read_columns``): their CoT,
+    musculoskeletal, MWE and stability columns (their units), cmd_err, failed."""
+    return {"cot": float(d["CoT"].mean()), "torque_saturation": float(d["musculoskeletal"].mean()),
+            "external_work": float(d["MWE"].mean()), "contact_error_pct": float(d["stability"].mean()),
+            "cmd_err": float(d["cmd_err"].mean()), "falls": int(d["failed"].max())}
 
 
 def authors_fig4(paper_data: Path) -> dict[str, dict]:
-    """The same figures from the authors' Figure 4 files (their CoT, musculoskeletal, MWE and
-    stability columns: their units); empty without the files."""
+    """The same figures from the authors' Figure 4 files; empty without the files."""
     table = {}
     for label, name in FIG4_FILES.items():
         if not (paper_data / name).is_file():
             continue
-        d = read_columns(paper_data / name)
-        table[label] = {"cot": float(d["CoT"].mean()), "torque_saturation": float(d["musculoskeletal"].mean()),
-                        "external_work": float(d["MWE"].mean()), "contact_error_pct": float(d["stability"].mean()),
-                        "cmd_err": float(d["cmd_err"].mean()), "falls": int(d["failed"].max())}
+        table[label] = authors_figures(read_columns(paper_data / name))
     return table
+
+
+def fig4_command() -> tuple[np.ndarray, np.ndarray]:
+    """The Figure 4 command script: sample times (T,) [s] and commands (T, 3) [v_x, v_y, ω_z]."""
+    script = load_script(FIG4_COMMAND)
+    return np.array([step.t for step in script]), np.array([[step.vx, step.vy, step.wz] for step in script])
+
+
+def fig4_runs() -> tuple[np.ndarray, list[str]]:
+    """The reference runs of Figure 4: the froude rule, then each moving gait held (modes, labels)."""
+    return np.array([AUTO, *MOVING_GAITS]), ["froude rule", *(f"{NAMES[g]} held" for g in MOVING_GAITS)]
 
 
 def fig4(actor, variant: str, seed: int, threads: int, terrains=FIG4_TERRAINS, paper_data: Path = PAPER_DATA,
          seconds: float | None = None) -> dict:
     """``seconds``: replay only the start of the command (tests); default all of it."""
-    script = load_script(FIG4_COMMAND)
-    times = np.array([step.t for step in script])
-    series = np.array([[step.vx, step.vy, step.wz] for step in script])
+    times, series = fig4_command()
     seconds = float(times[-1]) if seconds is None else seconds
-    modes = np.array([AUTO, *MOVING_GAITS])
-    labels = ["froude rule", *(f"{NAMES[g]} held" for g in MOVING_GAITS)]
+    modes, labels = fig4_runs()
     result = {"ours": {}, "authors": authors_fig4(paper_data), "seconds": seconds}
     for terrain in terrains:
         commands = ReplayCommands(times, np.broadcast_to(series, (len(modes), *series.shape)), modes)
