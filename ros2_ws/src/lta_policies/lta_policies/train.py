@@ -220,6 +220,28 @@ def write_session(path: Path, session: dict, new: bool) -> None:
     path.write_text(json.dumps(record, indent=2))
 
 
+def learn_until_stopped(runner, run_dir: Path, iterations: int, resumed: bool) -> bool:
+    """rsl_rl's learn, ended by its last iteration or by Ctrl-C / SIGTERM (then False only for
+    non-finite numbers: nothing is saved, the newest checkpoint is the last made from finite ones)."""
+    try:
+        runner.learn(num_learning_iterations=iterations, init_at_random_ep_len=not resumed)
+    except KeyboardInterrupt:
+        print(f"[train] interrupted at iteration {runner.current_learning_iteration}; saving", flush=True)
+    except FloatingPointError as error:
+        newest = latest_checkpoint(run_dir)
+        print(f"[train] error: {error} at iteration {runner.current_learning_iteration}; stopped without "
+              f"saving. Newest checkpoint: {newest or 'none'}", file=sys.stderr, flush=True)
+        return False
+    return True
+
+
+def session_totals(runner, start_iteration: int, samples_per_iteration: int, wall: float) -> dict:
+    """The figures a finished session adds to its provenance record."""
+    samples = samples_per_iteration * (runner.current_learning_iteration - start_iteration + 1)  # both ends count
+    return {"end_iteration": runner.current_learning_iteration, "samples": samples,
+            "wall_time_s": round(wall, 1), "samples_per_s": round(samples / max(wall, 1e-9))}
+
+
 def stop_on_sigterm() -> None:
     """SIGTERM (a job scheduler, ``kill``) stops training like Ctrl-C: the run saves and exports."""
     def handler(signum, frame):
@@ -324,35 +346,21 @@ def main(argv: list[str] | None = None) -> int:
     if lead:
         # Written now, so that a run killed before its end still says where it came from.
         write_session(provenance_path, session, new=True)
-    try:
-        if warmup:
-            if lead:
-                print(f"[train] critic warm-up: the first {warmup} iterations hold the actor", flush=True)
-            freeze_actor(runner, warmup)
-        runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=not args.resume)
-    except KeyboardInterrupt:
-        print(f"[train] interrupted at iteration {runner.current_learning_iteration}; saving", flush=True)
-    except FloatingPointError as error:
-        # Nothing is saved: the newest checkpoint is the last one made from finite numbers.
-        newest = latest_checkpoint(run_dir)
-        print(f"[train] error: {error} at iteration {runner.current_learning_iteration}; stopped without "
-              f"saving. Newest checkpoint: {newest or 'none'}", file=sys.stderr, flush=True)
+    if warmup:
+        if lead:
+            print(f"[train] critic warm-up: the first {warmup} iterations hold the actor", flush=True)
+        freeze_actor(runner, warmup)
+    if not learn_until_stopped(runner, run_dir, args.iterations, bool(args.resume)):
         return 1
     wall = time.time() - started
     if not lead:
         return 0
-    iterations_done = runner.current_learning_iteration - start_iteration + 1  # both ends count
-    final = run_dir / f"model_{runner.current_learning_iteration}.pt"
-    runner.save(str(final))
+    runner.save(str(run_dir / f"model_{runner.current_learning_iteration}.pt"))
     export_actor(runner, run_dir / "actor.pt")
 
     physics_share = env.timing["physics"] / max(sum(env.timing.values()), 1e-9)
-    session.update({
-        "end_iteration": runner.current_learning_iteration,
-        "samples": samples_per_iteration * iterations_done, "wall_time_s": round(wall, 1),
-        "samples_per_s": round(samples_per_iteration * iterations_done / max(wall, 1e-9)),
-        "env_physics_share": round(physics_share, 3),
-    })
+    session.update({**session_totals(runner, start_iteration, samples_per_iteration, wall),
+                    "env_physics_share": round(physics_share, 3)})
     write_session(provenance_path, session, new=False)
     print(f"[train] done in {wall / 60:.1f} min; deployment weights: {run_dir / 'actor.pt'}", flush=True)
     return 0

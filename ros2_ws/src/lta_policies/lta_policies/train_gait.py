@@ -36,8 +36,8 @@ from lta_policies.gait_distribution import CLASS_NAME
 from lta_policies.gait_env import MIXED_TERRAIN, GaitCommandConfig, GaitEnv, GaitEnvConfig
 from lta_policies.gait_rewards import VARIANTS, GaitRewardConfig
 from lta_policies.ppo_config import export_actor, ppo_runner_config
-from lta_policies.train import (git_commit, latest_checkpoint, stop_on_non_finite_loss, stop_on_sigterm,
-                                write_session)
+from lta_policies.train import (git_commit, latest_checkpoint, learn_until_stopped, session_totals,
+                                stop_on_non_finite_loss, stop_on_sigterm, write_session)
 from lta_sim.terrain import TERRAINS
 
 GAIT_TERRAINS = (MIXED_TERRAIN, *TERRAINS)
@@ -192,25 +192,15 @@ def main(argv: list[str] | None = None) -> int:
     }
     provenance_path = run_dir / "provenance.json"
     write_session(provenance_path, session, new=True)
-    try:
-        runner.learn(num_learning_iterations=args.iterations, init_at_random_ep_len=not args.resume)
-    except KeyboardInterrupt:
-        print(f"[train] interrupted at iteration {runner.current_learning_iteration}; saving", flush=True)
-    except FloatingPointError as error:
-        newest = latest_checkpoint(run_dir)
-        print(f"[train] error: {error} at iteration {runner.current_learning_iteration}; stopped without "
-              f"saving. Newest checkpoint: {newest or 'none'}", file=sys.stderr, flush=True)
+    if not learn_until_stopped(runner, run_dir, args.iterations, bool(args.resume)):
         return 1
     wall = time.time() - started
-    iterations_done = runner.current_learning_iteration - start_iteration + 1
     runner.save(str(run_dir / f"model_{runner.current_learning_iteration}.pt"))
     export_gait_actor(runner, run_dir / "actor.pt")
     timing = {**env.timing, **{f"locomotion.{k}": v for k, v in env.loco.timing.items()}}
     total = env.timing["pi_L"] + env.timing["locomotion_env"] + env.timing["gait_reward_obs"]
     session.update({
-        "end_iteration": runner.current_learning_iteration,
-        "samples": samples_per_iteration * iterations_done, "wall_time_s": round(wall, 1),
-        "samples_per_s": round(samples_per_iteration * iterations_done / max(wall, 1e-9)),
+        **session_totals(runner, start_iteration, samples_per_iteration, wall),
         "env_physics_share": round(timing["locomotion.physics"] / max(total, 1e-9), 3),
         "env_pi_L_share": round(timing["pi_L"] / max(total, 1e-9), 3),
     })
