@@ -137,7 +137,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="no command script: drive with `python -m lta_bringup.teleop` from another terminal "
                             "(any /cmd_vel publisher also pauses the script)")
     stack.add_argument("--selector", default="froude", metavar="NAME",
-                       help="gait selector: froude, fixed:<gait> or learned (default: froude)")
+                       help="gait selector: froude, fixed:<gait> or learned (π_G; default: froude)")
+    stack.add_argument("--gait-policy", type=Path, metavar="FILE",
+                       help="π_G deployment weights for --selector learned "
+                            "(default: the shipped lta_policies/data/pi_G_uni.pt)")
     stack.add_argument("--policy", type=Path, metavar="FILE",
                        help="π_L deployment weights (default: the shipped lta_policies/data/pi_L_bio.pt)")
     sim = parser.add_argument_group("simulation")
@@ -199,7 +202,10 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
         return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names}
     if name == "selector":
         return {"selector": args.selector, "control_rate": args.control_rate,
-                "wait_for_command_script": "script" in names}
+                "wait_for_command_script": "script" in names,
+                # Lockstep: π_G's gait of tick t + 1 comes from GaitReference(t); wait for it.
+                "wait_for_gait_reference": args.mode == "lockstep" and "bgs" in names,
+                **({"gait_policy": str(args.gait_policy)} if args.gait_policy else {})}
     if name == "policy":
         return {"control_rate": args.control_rate, **({"policy": str(args.policy)} if args.policy else {})}
     if name == "script":
@@ -254,8 +260,9 @@ def other_stack_problem() -> str | None:
 
 
 def check_input_files(args: argparse.Namespace, names: list[str], parser: argparse.ArgumentParser) -> None:
-    """Load the given script and policy as their nodes will, so a bad file fails here, in one
-    line, before any node starts (the default files are checked by the tests)."""
+    """Load the given script and policies as their nodes will, so a bad file fails here, in one
+    line, before any node starts (the default files are checked by the tests; the default π_G
+    too, since none may be shipped yet)."""
     try:
         if args.script is not None and "script" in names:
             from lta_policies.commands import load_script
@@ -265,6 +272,10 @@ def check_input_files(args: argparse.Namespace, names: list[str], parser: argpar
             from lta_policies.policy_file import DEFAULT_VARIANT, load_policy
 
             load_policy(args.policy, DEFAULT_VARIANT)
+        if args.selector == "learned" and "selector" in names:
+            from lta_policies.policy_file import DEFAULT_GAIT_POLICY, load_gait_policy_file
+
+            load_gait_policy_file(args.gait_policy or DEFAULT_GAIT_POLICY)
     except ValueError as error:
         parser.error(str(error))
 
@@ -275,9 +286,11 @@ def main(argv: list[str] | None = None) -> int:
     ratio = args.physics_rate / args.control_rate
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         parser.error(f"--physics-rate {args.physics_rate:g} is not a multiple of --control-rate {args.control_rate:g}")
-    for option, path in (("--script", args.script), ("--policy", args.policy)):
+    for option, path in (("--script", args.script), ("--policy", args.policy), ("--gait-policy", args.gait_policy)):
         if path is not None and not path.is_file():
             parser.error(f"{option}: no such file {path}")
+    if args.gait_policy is not None and args.selector != "learned":
+        parser.error(f"--gait-policy is π_G's file, for --selector learned (the selector is '{args.selector}')")
     if args.viewer and (problem := display_problem()):
         parser.error(problem)
     names = selected_nodes(args, parser)

@@ -28,7 +28,7 @@ from lta_policies import SHIPPED_LOCOMOTION_POLICY, gait_rewards
 from lta_policies.commands import still_rows
 from lta_policies.curriculum import TerrainCurriculum
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig, RandomizationConfig
-from lta_policies.gait_observation import gait_from_logits, gait_observation, non_finite_gait_terms
+from lta_policies.gait_observation import command_rate, gait_from_logits, gait_observation, non_finite_gait_terms
 from lta_policies.metrics import (ExternalWork, contact_error, cost_of_transport, mechanical_energy,
                                   torque_saturation)
 from lta_policies.policy_file import load_policy
@@ -94,12 +94,17 @@ class GaitTaskCommands:
             # A step in one tick at t_acc = 0 (Table 4's minimum), as RandomCommands does.
             self.ramp_time[ids] = np.maximum(rng.uniform(*cc.accel_time_range, k), self.dt)
             self.next_command_time[ids] = t[ids] + rng.uniform(*cc.command_period_range, k)
-        elapsed = (t - self.ramp_start)[:, None]
-        ramp_time = self.ramp_time[:, None]
         # New arrays each call: what the env holds from the last tick does not change under it.
-        self.v_cmd = self.v_from + np.clip(elapsed / ramp_time, 0.0, 1.0) * (self.v_to - self.v_from)
-        self.v_dot = np.where(elapsed < ramp_time - 1e-9, (self.v_to - self.v_from) / ramp_time, 0.0)
+        self.v_cmd = self._ramp(t)
+        # v̇_cmd as the deployed node knows it: the step from the last tick's command (the ramp a
+        # tick earlier; a new target starts from that very command). Time-based, so a second call
+        # in the same tick (the env's, after a reset) gives the same rate.
+        self.v_dot = command_rate(self.v_cmd, self._ramp(t - self.dt), self.dt)
         return self.v_cmd, self.selected.copy()
+
+    def _ramp(self, t: np.ndarray) -> np.ndarray:
+        progress = np.clip((t - self.ramp_start)[:, None] / self.ramp_time[:, None], 0.0, 1.0)
+        return self.v_from + progress * (self.v_to - self.v_from)
 
 
 class RandomTerrainLevels(TerrainCurriculum):

@@ -35,7 +35,7 @@ import torch
 from lta_bgs.gaits import AMBLE, BOUND, HOP, LIMP, NAMES, NUM_GAITS, PRONK, RUN, STAND, TROT
 from lta_policies import profiles
 from lta_policies.commands import still_rows
-from lta_policies.gait_observation import gait_from_logits, gait_observation, non_finite_gait_terms
+from lta_policies.gait_observation import choose_gaits, chooses_at, command_rate
 from lta_sim import constants as C
 
 LEARNED = -1                 # a replay mode: the gait this robot's π_G chooses
@@ -187,7 +187,7 @@ class ChosenReplayCommands(profiles.ReplayCommands):
         self.chosen = np.full(len(self.modes), STAND)
         self.rates = np.zeros_like(self.series)
         if len(self.times) > 1:
-            self.rates[:, 1:] = np.diff(self.series, axis=1) / np.diff(self.times)[None, :, None]
+            self.rates[:, 1:] = command_rate(self.series[:, 1:], self.series[:, :-1], np.diff(self.times)[None, :, None])
         self.v_dot = self.rates[:, 0].copy()
 
     def update(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -213,15 +213,10 @@ class GaitChooser:
         self.last_gait[fresh] = STAND
         state, beta_g = env.state.vector(), env.reference.beta_G
         for policy, rows in zip(self.policies, self.rows):
-            if self.tick % policy.ratio:
+            if not chooses_at(self.tick, policy.ratio):
                 continue
-            obs = gait_observation(state[rows], beta_g[rows], env.v_cmd[rows], self.commands.v_dot[rows],
-                                   self.last_gait[rows])
-            bad = non_finite_gait_terms(obs)
-            if bad:
-                raise FloatingPointError(f"non-finite o_G term(s) for {policy.name}: {'; '.join(bad)}")
-            with torch.inference_mode():
-                gait = gait_from_logits(policy.actor(torch.as_tensor(obs, dtype=torch.float32)))
+            gait = choose_gaits(policy.actor, state[rows], beta_g[rows], env.v_cmd[rows], self.commands.v_dot[rows],
+                                self.last_gait[rows], policy.name)
             self.commands.chosen[rows] = gait
             self.last_gait[rows] = gait
         self.tick += 1

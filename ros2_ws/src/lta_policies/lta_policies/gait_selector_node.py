@@ -4,7 +4,13 @@ Selectors (parameter ``selector``):
 - ``froude``: the rule of the authors' earlier scheduler, driven by the commanded speed's Froude
   number Fr = |v_cmd|^2 / (g h): stand at (near) zero command, trot below ``run_froude``, run above.
 - ``fixed:<gait>``: always that gait (e.g. ``fixed:bound``); stand at zero command.
-- ``learned``: π_G. No π_G has been trained yet, so this selector refuses to start.
+- ``learned``: π_G (parameter ``gait_policy``, default the shipped lta_policies/data/pi_G_uni.pt),
+  in GaitEnv's order (lta_policies.gait_observation.DeployedGaitChoice): once the scheduler's
+  GaitReference(t) is in, π_G chooses from o_G(t) = [s(t), β_G(t), v_cmd(t), v̇_cmd(t), Γ*_{t−1}],
+  and that choice is the gait of tick t + 1; every ``policy_ratio`` ticks (its .json). v_cmd is
+  this node's command of the tick, v̇_cmd its step from the tick before (``command_rate``). With
+  ``wait_for_gait_reference`` (lockstep) tick t + 1 waits for GaitReference(t), so the gait
+  sequence is the env's whatever the message order; without it (real time) the latest choice holds.
 A lost state estimate wins over everything: while RobotState.valid is false after having been
 true in this episode, the selector requests stand (lta_policies.stand_hold). Then a GaitCommand
 on /lta/gait_override wins while set; one with gait AUTO releases it. A command script's gait
@@ -14,17 +20,23 @@ once: GaitCommand carries it on to the scheduler, and GaitReference to π_L.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import torch
 from geometry_msgs.msg import Twist
-from lta_msgs.msg import GaitCommand, RobotState, ScriptCommand
+from lta_msgs.msg import GaitCommand, GaitReference, RobotState, ScriptCommand
 from rclpy.node import Node
 
 from lta_bgs.gaits import NAMES, STAND, parse_gait
 from lta_bgs.validation import gait_id_problem
+from lta_estimator.node import estimated_state
 from lta_policies.commands import RUN_FROUDE, froude_gait, is_still
+from lta_policies.gait_observation import DeployedGaitChoice
+from lta_policies.policy_file import DEFAULT_GAIT_POLICY, load_gait_policy_file
 from lta_policies.stand_hold import StandHold
 from lta_sim import constants, conversions, topics
-from lta_sim.inputs import RejectLog, non_finite_problem, stamp_problem
+from lta_sim.inputs import Problem, RejectLog, non_finite_problem, stamp_problem
 from lta_sim.node_runtime import NodeConfigError, qos_for, reliable_qos, run_node
 from lta_sim.tick_node import ModeFollower, TickInputs
 
@@ -40,19 +52,27 @@ class GaitSelectorNode(Node):
         # With a command script in the stack, tick t waits for the script's command for t (sent
         # ahead), unless the player says teleop drives: then the latest Twist drives the robot.
         wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
+        gait_policy = Path(self.declare_parameter("gait_policy", str(DEFAULT_GAIT_POLICY)).value)
+        # Lockstep: tick t + 1 waits for GaitReference(t), from which π_G chooses its gait.
+        self.wait_for_reference = bool(self.declare_parameter("wait_for_gait_reference", False).value)
         if control_rate <= 0:
             raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         self.held: RobotState | None = None
         self.reported_timeout = False
         self.fixed: int | None = None
+        self.learned: DeployedGaitChoice | None = None
         if selector.startswith("fixed:"):
             try:
                 self.fixed = parse_gait(selector.split(":", 1)[1])
             except ValueError as error:
                 raise NodeConfigError(str(error)) from error
         elif selector == "learned":
-            raise NodeConfigError("selector 'learned' needs a trained π_G checkpoint, and none exists yet; "
-                                  "use 'froude' or 'fixed:<gait>'")
+            torch.set_num_threads(1)   # a 74-input MLP, as π_L's node: idle OpenMP workers spin
+            try:
+                actor, ratio = load_gait_policy_file(gait_policy)
+            except ValueError as error:
+                raise NodeConfigError(f"selector 'learned': {error}") from error
+            self.learned = DeployedGaitChoice(actor, ratio, int(round(1e9 / control_rate)))
         elif selector != "froude":
             raise NodeConfigError(f"unknown selector '{selector}'; valid: froude, fixed:<gait>, learned")
         self.selector = selector
@@ -70,7 +90,13 @@ class GaitSelectorNode(Node):
         self.create_subscription(ScriptCommand, topics.SCRIPT_COMMAND, self.on_script,
                                  qos_for(topics.SCRIPT_COMMAND))
         self.create_subscription(GaitCommand, topics.GAIT_OVERRIDE, self.on_override, RELIABLE)
-        self.get_logger().info(f"gait selector '{selector}'")
+        if self.learned is not None:
+            self.create_subscription(GaitReference, topics.GAIT_REFERENCE, self.on_reference, RELIABLE)
+            waits = ", each tick waiting for the GaitReference of the one before" if self.wait_for_reference else ""
+            self.get_logger().info(f"gait selector 'learned': π_G from {gait_policy}, choosing every "
+                                   f"{self.learned.ratio} tick(s){waits}")
+        else:
+            self.get_logger().info(f"gait selector '{selector}'")
 
     def on_cmd_vel(self, msg: Twist) -> None:
         if problem := self.command.on_twist(msg):
@@ -93,8 +119,24 @@ class GaitSelectorNode(Node):
         if self.held is not None and self.command.has_script(self.held.header.stamp):
             self.release_held()
 
+    def on_reference(self, msg: GaitReference) -> None:
+        """β_G of the tick answered last: π_G chooses the gait of the next tick (``learned``)."""
+        if problem := stamp_problem(msg.header.stamp):
+            self.reject(topics.GAIT_REFERENCE, problem, "dropped")
+            return
+        beta_g = np.concatenate([np.asarray(msg.contact_ref, dtype=float), np.asarray(msg.foot_z_ref, dtype=float),
+                                 [msg.omega_stab, float(msg.in_transition)]])   # GaitOutput.beta_G's order
+        try:
+            self.learned.observe(conversions.nanoseconds(msg.header.stamp), beta_g)
+        except FloatingPointError as error:
+            self.reject(topics.GAIT_REFERENCE, Problem("non-finite π_G observation", str(error).partition(": ")[2]),
+                        f"π_G keeps {NAMES[self.learned.gait]}")
+        if self.held is not None:
+            self.release_held()
+
     def release_held(self) -> None:
-        """Answer the tick held for the script's command (it came, or teleop took over)."""
+        """Answer the held tick if it can be now (its script command came or teleop took over; its
+        π_G choice was made); else it is held again."""
         held, self.held = self.held, None
         if held is not None:
             self.on_state(held)
@@ -103,6 +145,8 @@ class GaitSelectorNode(Node):
         """The bridge was reset: a held tick belongs to the last episode (the override stays)."""
         self.held = self.last = None
         self.stand_hold.new_episode()
+        if self.learned is not None:
+            self.learned.new_episode()
 
     def on_override(self, msg: GaitCommand) -> None:
         if problem := gait_id_problem(msg.gait, (GaitCommand.AUTO,)):
@@ -122,17 +166,23 @@ class GaitSelectorNode(Node):
             return self.override, GaitCommand.SOURCE_OVERRIDE
         if scripted != GaitCommand.AUTO:
             return scripted, GaitCommand.SOURCE_OVERRIDE
+        if self.learned is not None:
+            return self.learned.gait, GaitCommand.SOURCE_POLICY
         if self.fixed is not None:
             return (STAND if is_still(v_cmd) else self.fixed), GaitCommand.SOURCE_RULE
         return froude_gait(v_cmd, self.run_froude), GaitCommand.SOURCE_RULE
 
     def on_state(self, msg: RobotState) -> None:
-        # The selector reads only the stamp and the validity of the state: its other fields are
-        # the scheduler's and π_L's to check.
+        # The rules read only the stamp and the validity of the state (its other fields are the
+        # scheduler's and π_L's to check); π_G reads s too, and a non-finite o_G keeps its choice.
         if self.ticks.receive(topics.ROBOT_STATE, "state", msg) is None:
             return
         if self.command_mode.scripted and not self.command.has_script(msg.header.stamp):
             self.held = msg  # answered when the script's command for this tick arrives
+            return
+        tick = conversions.nanoseconds(msg.header.stamp)
+        if self.learned is not None and self.wait_for_reference and self.learned.waiting_for(tick):
+            self.held = msg  # answered once π_G has chosen from the last tick's GaitReference
             return
         timed_out = self.command.twist_timed_out()
         if timed_out and not self.reported_timeout:
@@ -141,6 +191,8 @@ class GaitSelectorNode(Node):
         v_cmd, scripted = self.command.at(msg.header.stamp, self.command_mode.scripted)
         hold_stand = self.stand_hold.update(msg.valid)
         gait, source = self.choose(v_cmd, scripted, hold_stand)
+        if self.learned is not None:
+            self.learned.answered(tick, estimated_state(msg).vector()[0], v_cmd, gait)
         if gait != self.last:
             self.get_logger().info(f"gait: {NAMES[gait]}{' (the state estimate was lost)' if hold_stand else ''}")
             self.last = gait

@@ -30,3 +30,33 @@ def load_policy(path: Path, variant: str):
     if actor.num_actions != constants.NUM_JOINTS:
         raise ValueError(f"{path} gives {actor.num_actions} actions, the A1 has {constants.NUM_JOINTS} joints")
     return actor
+
+
+# --- π_G ------------------------------------------------------------------------------------------
+DEFAULT_GAIT_POLICY = Path(__file__).parent / "data" / "pi_G_uni.pt"   # what `ship` writes for --variant uni
+TRAIN_GAIT_HINT = ("train one with `python -m lta_policies.train gait --variant uni` and ship it with "
+                   "`python -m lta_policies.ship RUN_DIR`")
+
+
+def load_gait_policy_file(path: Path) -> tuple[object, int]:
+    """The deployed π_G of ``path`` and the control ticks per π_G step it was trained at (its
+    ``ship`` .json's settings.policy_ratio; 1 without a .json); ValueError in one line when it
+    cannot serve. The gait selector node and ``lta_bringup.run``'s check before start-up both use it."""
+    import json
+
+    from lta_policies.gait_observation import load_gait_policy
+
+    if not path.is_file() and path == DEFAULT_GAIT_POLICY:
+        raise ValueError(f"no trained π_G at {path} (the default of the 'learned' selector): {TRAIN_GAIT_HINT}, "
+                         "or pass another file")
+    actor = load_gait_policy(path)
+    sidecar = path.with_suffix(".json")
+    if not sidecar.is_file():
+        return actor, 1
+    try:
+        ratio = json.loads(sidecar.read_text()).get("settings", {}).get("policy_ratio", 1)
+    except (OSError, ValueError, AttributeError) as error:
+        raise ValueError(f"{sidecar} is not a π_G record ({type(error).__name__}: {error})") from error
+    if isinstance(ratio, bool) or not isinstance(ratio, int) or ratio < 1:
+        raise ValueError(f"{sidecar}: settings.policy_ratio must be an integer >= 1, got {ratio!r}")
+    return actor, ratio

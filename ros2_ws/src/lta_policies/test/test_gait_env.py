@@ -56,12 +56,17 @@ def test_commands_ramp_over_t_acc_and_report_their_rate():
     cfg = GaitCommandConfig(vx_range=(1.0, 1.0), yaw_rate_range=(-0.5, -0.5), accel_time_range=(0.5, 0.5),
                             command_period_range=(10.0, 10.0), still_share=0.0)
     commands = GaitTaskCommands(1, 0.01, np.random.default_rng(0), cfg)
-    expected = {0.0: ([0.0, 0.0, 0.0], [2.0, 0.0, -1.0]), 0.25: ([0.5, 0.0, -0.25], [2.0, 0.0, -1.0]),
-                0.5: ([1.0, 0.0, -0.5], [0.0, 0.0, 0.0]), 3.0: ([1.0, 0.0, -0.5], [0.0, 0.0, 0.0])}
+    # v̇ is the step from the tick before (as the node knows it): 0 on the first tick, 2 m/s² and
+    # -1 rad/s² up to the ramp's last tick, 0 after; the same if asked twice in a tick.
+    expected = {0.0: ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0]), 0.25: ([0.5, 0.0, -0.25], [2.0, 0.0, -1.0]),
+                0.5: ([1.0, 0.0, -0.5], [2.0, 0.0, -1.0]), 0.51: ([1.0, 0.0, -0.5], [0.0, 0.0, 0.0]),
+                3.0: ([1.0, 0.0, -0.5], [0.0, 0.0, 0.0])}
     for t, (v, v_dot) in expected.items():
         v_cmd, gait = commands.update(np.array([t]))
         np.testing.assert_allclose(v_cmd[0], v, atol=1e-12)
-        np.testing.assert_allclose(commands.v_dot[0], v_dot, atol=1e-12)
+        np.testing.assert_allclose(commands.v_dot[0], v_dot, atol=1e-9)
+        commands.update(np.array([t]))
+        np.testing.assert_allclose(commands.v_dot[0], v_dot, atol=1e-9)
         assert gait[0] == STAND   # until π_G chooses
     still = GaitTaskCommands(3, 0.01, np.random.default_rng(0), GaitCommandConfig(still_share=1.0))
     still.update(np.zeros(3))
