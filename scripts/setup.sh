@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One-command set-up of LTA: creates .venv, installs the pinned wheels (ROS 2 Jazzy included),
-# builds lta_msgs with colcon into the venv's own prefix and installs the five Python packages
+# builds lta_msgs with colcon into the venv's own prefix and installs the six Python packages
 # editable. Each step is skipped when its inputs have not changed, so a re-run takes seconds.
 #
 # Usage: scripts/setup.sh            (from anywhere; PYTHON=/path/to/python3.11 to choose one)
@@ -9,7 +9,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
 STAMPS="$VENV/.lta-stamps"
-PY_PACKAGES=(lta_sim lta_estimator lta_bgs lta_policies lta_bringup)
+PY_PACKAGES=(lta_core lta_sim lta_estimator lta_bgs lta_policies lta_bringup)
 
 say() { printf '[setup] %s\n' "$*"; }
 die() { printf '[setup] error: %s\n' "$*" >&2; exit 1; }
@@ -78,7 +78,7 @@ if ! fresh msgs "$msgs_hash"; then
   stamp msgs "$msgs_hash"
 fi
 
-# --- 4. the five Python packages, editable ---------------------------------------------------
+# --- 4. the six Python packages, editable ---------------------------------------------------
 pkg_files=()
 for p in "${PY_PACKAGES[@]}"; do pkg_files+=("$ROOT/ros2_ws/src/$p/setup.py" "$ROOT/ros2_ws/src/$p/setup.cfg"); done
 pkgs_hash="$(hash_of "$ROOT/requirements.txt" "${pkg_files[@]}")"

@@ -7,6 +7,7 @@
   <maintainer email="lta@example.org">LTA developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>lta_core</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>lta_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

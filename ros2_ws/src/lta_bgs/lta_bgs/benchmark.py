@@ -10,7 +10,7 @@ import argparse
 import time
 
 import numpy as np
-from lta_sim import constants
+from lta_core import constants
 
 from lta_bgs.gaits import NUM_GAITS
 from lta_bgs.scheduler import GaitScheduler

@@ -2,13 +2,13 @@
 
 Positions are in the base's yaw-aligned frame, relative to the base (x forward, y left), leg
 order FL, FR, RL, RR. The nominal foot sits below the hip, outboard by the thigh offset:
-(+-0.183, +-0.132) m for the A1, read from ``lta_sim.constants``.
+(+-0.183, +-0.132) m for the A1, read from ``lta_core.constants``.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from lta_sim import constants
+from lta_core import constants
 
 NOMINAL_FOOT_XY = np.stack(
     [constants.HIP_POSITIONS[:, 0],

@@ -18,10 +18,10 @@ from rclpy.node import Node
 from lta_bgs.gaits import NAMES, STAND
 from lta_bgs.scheduler import BGSParams, GaitScheduler
 from lta_bgs.validation import gait_id_problem
-from lta_sim import constants, topics
-from lta_sim.inputs import RejectLog, stamp_problem
-from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
-from lta_sim.tick_node import TickInputs
+from lta_core import constants, topics
+from lta_core.inputs import RejectLog, stamp_problem
+from lta_core.ros.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_core.ros.tick_node import TickInputs
 
 RELIABLE = reliable_qos()
 

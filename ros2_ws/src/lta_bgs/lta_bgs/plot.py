@@ -17,7 +17,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
-from lta_sim import constants  # noqa: E402
+from lta_core import constants  # noqa: E402
 
 from lta_bgs import transitions  # noqa: E402
 from lta_bgs.gaits import DUTY, NAMES, OFFSETS, PERIOD, parse_gait  # noqa: E402

@@ -37,8 +37,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from lta_sim import constants
-from lta_sim.state import advance_only
+from lta_core import constants
+from lta_core.state import advance_only
 
 from lta_bgs import footholds, transitions
 from lta_bgs.gaits import DUTY, NUM_GAITS, OFFSETS, PERIOD, STAND, TROT

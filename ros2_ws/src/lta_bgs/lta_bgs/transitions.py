@@ -7,7 +7,7 @@ All functions are pure and work elementwise on arrays or scalars.
 from __future__ import annotations
 
 import numpy as np
-from lta_sim import constants
+from lta_core import constants
 
 
 def froude_number(v_xy, leg_length: float):

@@ -2,7 +2,7 @@
 
 Nothing here logs. The scheduler gathers the masks in an ``InputDiagnostics`` record that a node
 turns into log lines (DESIGN section 6: every node validates what it receives and says so).
-The checks of the gait-carrying messages (``*_problem``, in the style of ``lta_sim.inputs``) are
+The checks of the gait-carrying messages (``*_problem``, in the style of ``lta_core.inputs``) are
 here too, beside the gait table they check against.
 """
 
@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from lta_sim import constants
-from lta_sim.inputs import Problem, non_finite_problem, stamp_problem
+from lta_core import constants
+from lta_core.inputs import Problem, non_finite_problem, stamp_problem
 
 from lta_bgs.gaits import NAMES, NUM_GAITS
 

@@ -11,8 +11,9 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from lta_bgs.gaits import DUTY, TROT  # noqa: E402
 from lta_bgs.node import RELIABLE, GaitSchedulerNode  # noqa: E402
-from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.testing import in_process, offer, spin_for, spin_until, wire  # noqa: E402
+from lta_core import constants  # noqa: E402
+from lta_core.ros import conversions  # noqa: E402
+from lta_core.ros.testing import in_process, offer, spin_for, spin_until, wire  # noqa: E402
 
 
 def test_trot_request_gives_the_trot_schedule_and_bad_ids_are_rejected():

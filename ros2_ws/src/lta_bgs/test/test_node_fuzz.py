@@ -18,8 +18,8 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from lta_bgs.gaits import NUM_GAITS, TROT  # noqa: E402
 from lta_bgs.node import GaitSchedulerNode  # noqa: E402
 from lta_bgs.scheduler import BGSParams  # noqa: E402
-from lta_sim.fuzzing import Captured, gait_commands, robot_states, stamps  # noqa: E402
-from lta_sim.testing import clock, in_process, standing_state  # noqa: E402
+from lta_core.ros.fuzzing import Captured, gait_commands, robot_states, stamps  # noqa: E402
+from lta_core.ros.testing import clock, in_process, standing_state  # noqa: E402
 
 JOINED = partial(GaitSchedulerNode, cli_args=["--ros-args", "-p", "wait_for_gait_command:=true"])
 

@@ -4,7 +4,7 @@ import re
 
 import numpy as np
 import pytest
-from lta_sim import constants
+from lta_core import constants
 
 from lta_bgs import gaits
 from lta_bgs.footholds import NOMINAL_FOOT_XY, raibert_offset, smoothstep, swing_height

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from lta_msgs.msg import GaitReference
-from lta_sim import constants
+from lta_core import constants
 
 from lta_bgs.gaits import NUM_GAITS, RUN, TROT
 from lta_bgs.validation import (

@@ -23,8 +23,8 @@ import numpy as np
 
 from lta_bgs.gaits import NAMES
 from lta_policies import metrics
-from lta_sim import constants as C, topics
-from lta_sim.rotations import quat_to_matrix
+from lta_core import constants as C, topics
+from lta_core.rotations import quat_to_matrix
 
 TOPICS = (topics.GROUND_TRUTH, topics.SENSOR_STATE, topics.GAIT_REFERENCE)
 
@@ -58,7 +58,7 @@ def vec(v) -> list[float]:
 
 def read_recording(path: Path) -> Recording:
     from lta_bringup.bag import RecordStream
-    from lta_sim.conversions import seconds
+    from lta_core.ros.conversions import seconds
 
     by_topic: dict[str, dict[float, object]] = {t: {} for t in TOPICS}
     for channel, _, msg in RecordStream(path).decoded(set(TOPICS)):

@@ -23,10 +23,11 @@ from std_msgs.msg import String
 
 from lta_bgs.gaits import NAMES
 from lta_policies.commands import load_script, step_at
-from lta_sim import constants, conversions, topics
-from lta_sim.inputs import RejectLog, stamp_problem
-from lta_sim.node_runtime import NodeConfigError, qos_for, reliable_qos, run_node
-from lta_sim.ticks import SCRIPT, CommandMode, TickClock
+from lta_core import constants, topics
+from lta_core.ros import conversions
+from lta_core.inputs import RejectLog, stamp_problem
+from lta_core.ros.node_runtime import NodeConfigError, qos_for, reliable_qos, run_node
+from lta_core.ticks import SCRIPT, CommandMode, TickClock
 
 DEMO = Path(__file__).parent / "data" / "demo.yaml"
 LOOKAHEAD_S = 1.0

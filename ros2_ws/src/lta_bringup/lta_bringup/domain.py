@@ -32,7 +32,7 @@ def domain_id() -> str:
 
 def other_stack(probe_s: float = PROBE_S) -> list[str]:
     """The stack nodes already on this domain (empty: none), listening for up to ``probe_s``."""
-    from lta_sim.node_runtime import apply_discovery_defaults
+    from lta_core.ros.node_runtime import apply_discovery_defaults
 
     apply_discovery_defaults()  # the same discovery range as the stack's own nodes
     import rclpy

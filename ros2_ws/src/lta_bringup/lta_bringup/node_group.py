@@ -22,7 +22,7 @@ import json
 import sys
 from functools import partial
 
-from lta_sim.node_runtime import run_nodes
+from lta_core.ros.node_runtime import run_nodes
 
 RELEASE = "go"  # the line that releases a held process (--hold)
 

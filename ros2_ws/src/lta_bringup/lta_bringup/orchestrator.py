@@ -5,7 +5,7 @@ output lines are prefixed with its name; the run ends on Ctrl-C (or SIGTERM), at
 or as soon as any node exits, and then every process is stopped (SIGINT, then SIGTERM, then
 SIGKILL). However often Ctrl-C comes, the stop runs once, to its end.
 
-The contract with a node process (``lta_sim.node_runtime.run_nodes`` keeps it): it starts with
+The contract with a node process (``lta_core.ros.node_runtime.run_nodes`` keeps it): it starts with
 SIGINT blocked and unblocks it once its handler is in place, so a Ctrl-C during its imports is a
 clean stop, not a KeyboardInterrupt traceback; and it dies with the orchestrator, however the
 orchestrator dies (``PARENT_PID_ENV``). With a ``check`` (``lta_bringup.run``'s look for another
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from lta_bringup.node_group import RELEASE
-from lta_sim.node_runtime import DISCOVERY_ENV, PARENT_PID_ENV, READY_LINE
+from lta_core.ros.node_runtime import DISCOVERY_ENV, PARENT_PID_ENV, READY_LINE
 
 STOP_GRACE_S = 10.0
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # Ctrl-C; `kill` and CI time-outs

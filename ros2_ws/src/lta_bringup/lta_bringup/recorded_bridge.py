@@ -3,7 +3,7 @@
 ``lta_sim.bridge_node.BridgeNode`` with one more lockstep condition (``wait_for_recorder``): the
 bridge steps from tick t only once the recorder has written a /clock no more than
 ``RECORDER_LAG_TICKS`` ticks before t (the recorder echoes each /clock it writes on
-``lta_sim.topics.RECORDER_PROGRESS``). At ``--speed 0`` the run then goes as fast as the
+``lta_core.topics.RECORDER_PROGRESS``). At ``--speed 0`` the run then goes as fast as the
 recorder as well as the controllers; at any speed a stalled recorder stalls the run instead of
 losing its messages. Tick 0 is published before the recorder can have matched the bridge; it is
 not answered until the recorder has it, so the bridge's heartbeat re-offers it. Real time never
@@ -15,9 +15,10 @@ from __future__ import annotations
 
 from rosgraph_msgs.msg import Clock
 
-from lta_sim import conversions, topics
+from lta_core import topics
+from lta_core.ros import conversions
 from lta_sim.bridge_node import BridgeNode
-from lta_sim.node_runtime import qos_for, run_node
+from lta_core.ros.node_runtime import qos_for, run_node
 
 # How far the bridge may run ahead of what the recorder has written. Every LTA publisher keeps
 # its last 10 messages for a subscriber that has not acknowledged them (node_runtime.reliable_qos),

@@ -28,8 +28,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from lta_bringup.msg_definitions import DefinitionNotFound, full_definition
-from lta_sim.node_runtime import NodeConfigError, qos_for, run_node
-from lta_sim import topics
+from lta_core.ros.node_runtime import NodeConfigError, qos_for, run_node
+from lta_core import topics
 
 DEFAULT_TOPIC_PREFIXES = ("/lta/",)
 DEFAULT_TOPICS = (topics.CMD_VEL, topics.CLOCK)

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lta_bringup.orchestrator import REFUSED, STOP_SIGNALS, NodeProcess, Orchestrator
-from lta_sim import constants
-from lta_sim.node_runtime import display_problem
+from lta_core import constants
+from lta_core.ros.node_runtime import display_problem
 from lta_sim.terrain import TERRAINS
 
 LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 
 from lta_bgs.gaits import AUTO, NAMES, NUM_GAITS
 from lta_bgs.scheduler import BGSParams
-from lta_sim import topics
+from lta_core import topics
 
 PUBLISH_HZ = 20.0
 
@@ -64,8 +64,8 @@ def run_keyboard(step: float) -> int:
     from geometry_msgs.msg import Twist
     from lta_msgs.msg import GaitCommand
 
-    from lta_sim.conversions import twist_msg
-    from lta_sim.node_runtime import apply_discovery_defaults, reliable_qos
+    from lta_core.ros.conversions import twist_msg
+    from lta_core.ros.node_runtime import apply_discovery_defaults, reliable_qos
 
     apply_discovery_defaults()
     rclpy.init()

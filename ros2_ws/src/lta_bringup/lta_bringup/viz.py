@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from lta_bgs.scheduler import BGSParams
-from lta_sim import constants, topics
+from lta_core import constants, topics
 from lta_sim.model import A1_URDF
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import serialize_dynamic

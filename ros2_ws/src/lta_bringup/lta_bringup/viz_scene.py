@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from lta_sim import constants
+from lta_core import constants
 
 from lta_bringup.robot_model import quaternion_matrix
 

@@ -14,8 +14,8 @@ from lta_bgs.gaits import TROT
 from lta_bringup.analyze import main
 from lta_bringup.msg_definitions import full_definition
 from lta_bringup.video import osmesa_problem
-from lta_sim import constants as C
-from lta_sim.conversions import stamp, twist_msg
+from lta_core import constants as C
+from lta_core.ros.conversions import stamp, twist_msg
 
 TICKS, DT, SPEED = 200, 0.01, 0.5
 

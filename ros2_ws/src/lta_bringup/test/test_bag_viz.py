@@ -23,7 +23,7 @@ from rclpy.serialization import serialize_message
 from lta_bringup import robot_model, viz
 from lta_bringup.bag import main
 from lta_bringup.msg_definitions import full_definition
-from lta_sim import constants as C
+from lta_core import constants as C
 
 RECORDING = Path(__file__).parent / "data" / "trot_to_run.mcap"
 LAYOUT = Path(__file__).resolve().parents[4] / "docs" / "foxglove" / "lta_layout.json"

@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 from lta_bringup.orchestrator import NodeProcess, Orchestrator
-from lta_sim.node_runtime import READY_LINE
+from lta_core.ros.node_runtime import READY_LINE
 
 
 def python_node(name: str, body: str, **kw) -> NodeProcess:
@@ -171,7 +171,7 @@ def test_ctrl_c_while_a_node_still_imports_stops_it_cleanly_once_it_can():
     out = io.StringIO()
     slow = NodeProcess("slow", [sys.executable, "-c", (
         "import time; time.sleep(2.0)  # the imports of torch, MuJoCo, rclpy\n"
-        "from rclpy.node import Node\nfrom lta_sim.node_runtime import run_node\n"
+        "from rclpy.node import Node\nfrom lta_core.ros.node_runtime import run_node\n"
         "print('exit', run_node(lambda: Node('lta_slow')), flush=True)")])
     threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT)).start()  # Ctrl-C while it sleeps
     started = time.monotonic()
@@ -227,7 +227,7 @@ def test_node_processes_die_with_a_killed_orchestrator(tmp_path):
     import os
     import time
 
-    from lta_sim.testing import wait_until
+    from lta_core.ros.testing import wait_until
 
     record = tmp_path / "run.mcap"
     run, _, pids = start_stack(record)

@@ -20,8 +20,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from lta_bringup import bag  # noqa: E402
 from lta_bringup.bag import read_contents  # noqa: E402
 from lta_bringup.msg_values import as_plain, filled, message_class  # noqa: E402
-from lta_sim.node_runtime import READY_LINE  # noqa: E402
-from lta_sim.testing import wait_until  # noqa: E402
+from lta_core.ros.node_runtime import READY_LINE  # noqa: E402
+from lta_core.ros.testing import wait_until  # noqa: E402
 
 TYPES = {
     "/lta/test/sensor_state": "lta_msgs/msg/SensorState",

@@ -12,7 +12,7 @@ import pybullet_data
 import pytest
 
 from lta_bringup import robot_model as rm
-from lta_sim import constants as C
+from lta_core import constants as C
 from lta_sim.model import A1_URDF, build_model
 from lta_sim.terrain import make_terrain
 

@@ -32,7 +32,8 @@ from lta_policies.env import LocomotionEnv, LocomotionEnvConfig, RandomizationCo
 from lta_policies.gait_observation import GAIT_OBS_DIM, gait_observation_terms, load_gait_policy
 from lta_policies.gait_protocols import LEARNED, ChosenReplayCommands, GaitChooser, GaitPolicy
 from lta_policies.ppo_config import EXPORT_FORMAT, load_actor
-from lta_sim import constants, conversions
+from lta_core import constants
+from lta_core.ros import conversions
 
 SECONDS = 10.0
 SCRIPT = [

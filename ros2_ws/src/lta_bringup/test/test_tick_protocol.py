@@ -19,10 +19,11 @@ from lta_estimator.node import EstimatorNode  # noqa: E402
 from lta_policies import SHIPPED_LOCOMOTION_POLICY  # noqa: E402
 from lta_policies.gait_selector_node import GaitSelectorNode  # noqa: E402
 from lta_policies.locomotion_node import LocomotionPolicyNode  # noqa: E402
-from lta_sim import constants, conversions  # noqa: E402
+from lta_core import constants  # noqa: E402
+from lta_core.ros import conversions  # noqa: E402
 from lta_sim.bridge_node import BridgeNode  # noqa: E402
-from lta_sim.node_runtime import reliable_qos  # noqa: E402
-from lta_sim.testing import in_process, wait_for_subscribers  # noqa: E402
+from lta_core.ros.node_runtime import reliable_qos  # noqa: E402
+from lta_core.ros.testing import in_process, wait_for_subscribers  # noqa: E402
 
 pytestmark = pytest.mark.skipif(not SHIPPED_LOCOMOTION_POLICY.is_file(), reason="no shipped π_L")
 RELIABLE = reliable_qos()

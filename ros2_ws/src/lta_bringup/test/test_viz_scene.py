@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lta_bringup import viz_scene as vs
-from lta_sim import constants as C
+from lta_core import constants as C
 
 
 def yaw_pitch_quaternion(yaw: float, pitch: float) -> np.ndarray:

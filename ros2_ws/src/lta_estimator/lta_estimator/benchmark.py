@@ -42,10 +42,10 @@ import numpy as np
 
 from lta_estimator.estimator import EstimatorParams, StateEstimator
 from lta_estimator.noise import add_sensor_noise
-from lta_sim.rotations import quat_to_matrix
-from lta_sim.constants import CONTROL_DT, KD, KP, NOMINAL_Q, NUM_JOINTS
-from lta_sim.state import SensorData
-from lta_sim import topics
+from lta_core.rotations import quat_to_matrix
+from lta_core.constants import CONTROL_DT, KD, KP, NOMINAL_Q, NUM_JOINTS
+from lta_core.state import SensorData
+from lta_core import topics
 
 MOTIONS = ("stand", "push", "drop", "sweep", "sag")
 HOLD_KP, HOLD_KD = 40.0, 1.5                         # [N m/rad], [N m s/rad]

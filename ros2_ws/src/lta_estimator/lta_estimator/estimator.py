@@ -27,10 +27,10 @@ import numpy as np
 from lta_estimator.contact import ContactDetector, ContactParams
 from lta_estimator.kinematics import forward_kinematics
 from lta_estimator.orientation import MahonyFilter, OrientationParams
-from lta_sim.rotations import cross, quat_to_matrix
+from lta_core.rotations import cross, quat_to_matrix
 from lta_estimator.velocity_kf import VelocityKF, VelocityKFParams
-from lta_sim.constants import CONTROL_DT, FOOT_RADIUS, GRAVITY, NOMINAL_BASE_HEIGHT, NOMINAL_Q
-from lta_sim.state import SensorData, advance_only
+from lta_core.constants import CONTROL_DT, FOOT_RADIUS, GRAVITY, NOMINAL_BASE_HEIGHT, NOMINAL_Q
+from lta_core.state import SensorData, advance_only
 
 # Names and sizes of s, in the paper's order; slices of the (N, 50) vector follow it.
 STATE_LAYOUT = (

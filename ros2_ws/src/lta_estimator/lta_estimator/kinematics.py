@@ -1,4 +1,4 @@
-"""Batched leg kinematics of the Unitree A1 from the geometry in ``lta_sim.constants``.
+"""Batched leg kinematics of the Unitree A1 from the geometry in ``lta_core.constants``.
 
 Each leg is hip (about body x), thigh and calf (both about y), as in ``a1.urdf``: the thigh
 joint sits ``LEG_SIDE * THIGH_OFFSET_Y`` outward of the hip joint, the calf joint
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lta_sim.constants import (
+from lta_core.constants import (
     CALF_LENGTH,
     HIP_POSITIONS,
     LEG_SIDE,

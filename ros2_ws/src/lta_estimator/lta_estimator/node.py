@@ -12,10 +12,11 @@ from lta_msgs.msg import GaitReference, RobotState, SensorState
 from rclpy.node import Node
 
 from lta_estimator.estimator import EstimatedState, StateEstimator
-from lta_sim import constants, conversions, topics
-from lta_sim.inputs import Problem, RejectLog, stamp_problem
-from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
-from lta_sim.tick_node import TickInputs
+from lta_core import constants, topics
+from lta_core.ros import conversions
+from lta_core.inputs import Problem, RejectLog, stamp_problem
+from lta_core.ros.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_core.ros.tick_node import TickInputs
 
 RELIABLE = reliable_qos()
 

@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from lta_sim.state import SensorData
+from lta_core.state import SensorData
 
 # Standard deviations of Supplementary Table 4 (each value: std * N(0, 1)).
 NOISE_STD = {

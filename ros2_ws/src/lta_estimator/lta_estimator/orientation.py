@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lta_sim.rotations import cross, quat_to_matrix
+from lta_core.rotations import cross, quat_to_matrix
 
-from lta_sim.constants import GRAVITY
+from lta_core.constants import GRAVITY
 
 
 @dataclass(frozen=True)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from lta_estimator.kinematics import foot_positions, inverse_kinematics
-from lta_sim.rotations import quat_to_matrix
-from lta_sim.constants import FOOT_RADIUS, GRAVITY, NOMINAL_BASE_HEIGHT, NOMINAL_Q, TOTAL_MASS
-from lta_sim.state import SensorData
+from lta_core.rotations import quat_to_matrix
+from lta_core.constants import FOOT_RADIUS, GRAVITY, NOMINAL_BASE_HEIGHT, NOMINAL_Q, TOTAL_MASS
+from lta_core.state import SensorData
 
 _EPS = 1e-4   # finite-difference step for rates [s]
 

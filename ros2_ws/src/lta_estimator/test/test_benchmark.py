@@ -5,7 +5,7 @@ from lta_bringup.msg_definitions import full_definition
 from lta_estimator import benchmark
 from lta_estimator.estimator import EstimatorParams
 from lta_estimator.noise import add_sensor_noise
-from lta_sim.constants import CONTROL_DT
+from lta_core.constants import CONTROL_DT
 
 def test_simulated_motions_are_estimated_within_bounds():
     scores, ms = benchmark.simulate(seconds=3.0, robots=1, seed=1, noise_scale=1.0)

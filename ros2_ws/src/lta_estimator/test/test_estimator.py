@@ -7,7 +7,7 @@ import pytest
 from lta_estimator.estimator import STATE_DIM, STATE_LAYOUT, EstimatorParams, StateEstimator
 from lta_estimator.kinematics import foot_positions, inverse_kinematics
 from lta_estimator.noise import add_sensor_noise
-from lta_sim.constants import CONTROL_DT, GRAVITY, NOMINAL_BASE_HEIGHT
+from lta_core.constants import CONTROL_DT, GRAVITY, NOMINAL_BASE_HEIGHT
 
 DT = CONTROL_DT
 

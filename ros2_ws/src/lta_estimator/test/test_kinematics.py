@@ -7,7 +7,7 @@ from lta_estimator.kinematics import (
     forward_kinematics,
     inverse_kinematics,
 )
-from lta_sim.constants import (
+from lta_core.constants import (
     FOOT_RADIUS,
     HIP_POSITIONS,
     LEG_NAMES,

@@ -12,8 +12,9 @@ from lta_msgs.msg import RobotState, SensorState  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from lta_estimator.node import RELIABLE, EstimatorNode  # noqa: E402
-from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.testing import in_process, offer, spin_until, wire  # noqa: E402
+from lta_core import constants  # noqa: E402
+from lta_core.ros import conversions  # noqa: E402
+from lta_core.ros.testing import in_process, offer, spin_until, wire  # noqa: E402
 
 
 def standing_sensor(k: int) -> SensorState:

@@ -15,9 +15,9 @@ from hypothesis import strategies as st  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from lta_estimator.node import EstimatorNode  # noqa: E402
-from lta_sim.fuzzing import Captured, gait_references, sensor_states, stamps  # noqa: E402
-from lta_sim.inputs import robot_state_problem, stamp_problem  # noqa: E402
-from lta_sim.testing import in_process  # noqa: E402
+from lta_core.ros.fuzzing import Captured, gait_references, sensor_states, stamps  # noqa: E402
+from lta_core.inputs import robot_state_problem, stamp_problem  # noqa: E402
+from lta_core.ros.testing import in_process  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 import numpy as np
 
 from lta_estimator.noise import NOISE_STD, add_sensor_noise
-from lta_sim.state import SensorData
+from lta_core.state import SensorData
 
 N = 20000
 

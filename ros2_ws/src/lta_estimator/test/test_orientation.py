@@ -3,8 +3,8 @@
 import numpy as np
 
 from lta_estimator.orientation import MahonyFilter, OrientationParams, quat_from_up, quat_multiply
-from lta_sim.constants import GRAVITY
-from lta_sim.rotations import quat_to_matrix
+from lta_core.constants import GRAVITY
+from lta_core.rotations import quat_to_matrix
 
 DT = 0.01
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])

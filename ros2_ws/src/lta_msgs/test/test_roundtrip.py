@@ -13,7 +13,7 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from lta_bringup.msg_values import LTA_MESSAGES, as_plain, filled, message_class  # noqa: E402
-from lta_sim import constants  # noqa: E402
+from lta_core import constants  # noqa: E402
 
 REPEATS = 3
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,

@@ -19,7 +19,7 @@ import yaml
 
 from lta_bgs.gaits import AUTO, NUM_GAITS, RUN, STAND, TROT, parse_gait
 from lta_bgs.transitions import froude_number
-from lta_sim import constants as C
+from lta_core import constants as C
 
 STILL = 0.05          # |v_cmd| [m/s] and |ω_cmd| [rad/s] below this count as "stand still"
 RUN_FROUDE = 0.35     # trot -> run above this Froude number (v ~ 1.17 m/s for h = 0.4 m)

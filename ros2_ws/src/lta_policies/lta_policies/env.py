@@ -29,9 +29,9 @@ from lta_policies.commands import CommandConfig, RandomCommands, ScriptedCommand
 from lta_policies.curriculum import TerrainCurriculum
 from lta_policies.metrics import contact_error, stability_error, velocity_error
 from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation, non_finite_terms
-from lta_sim import constants as C
+from lta_core import constants as C
 from lta_sim.backend import MujocoBackend
-from lta_sim.state import GroundTruth, SensorData, merge_rows
+from lta_core.state import GroundTruth, SensorData, merge_rows
 
 HIP_JOINTS = np.arange(0, C.NUM_JOINTS, 3)
 # The critic's privileged observation, in order (name, size); lta_policies.symmetry mirrors it.

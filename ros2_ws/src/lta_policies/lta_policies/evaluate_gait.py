@@ -29,7 +29,7 @@ from lta_policies.gait_observation import load_gait_policy
 from lta_policies.gait_protocols import (FIG5_METRICS, FIG5_TERRAINS, METRIC_LABELS, MIN_SWING_S, RAMP_S,
                                          TERRAIN_ALIASES, TRANSITION_SHARE, GaitPolicy, SweepConfig, fig4, fig5)
 from lta_policies.gait_rewards import VARIANTS
-from lta_sim import constants as C
+from lta_core import constants as C
 from lta_sim.terrain import TERRAINS
 
 

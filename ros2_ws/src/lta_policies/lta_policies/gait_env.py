@@ -32,7 +32,7 @@ from lta_policies.gait_observation import command_rate, gait_from_logits, gait_o
 from lta_policies.metrics import (ExternalWork, contact_error, cost_of_transport, mechanical_energy,
                                   torque_saturation)
 from lta_policies.policy_file import load_policy
-from lta_sim import constants as C
+from lta_core import constants as C
 from lta_sim.terrain import CURRICULUM_MAX_HEIGHTS, curriculum_level_at
 
 # The critic's privileged observation beyond LocomotionEnv's (name, size).

@@ -16,7 +16,7 @@ import numpy as np
 
 from lta_bgs.gaits import NAMES, NUM_GAITS
 from lta_policies.gait_protocols import FIG5_METRICS, METRIC_LABELS, RADAR_METRICS, radar_scores
-from lta_sim import constants as C
+from lta_core import constants as C
 
 GAIT_COLOURS = ("#7f7f7f", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
 TRANSITION_COLOUR = "magenta"

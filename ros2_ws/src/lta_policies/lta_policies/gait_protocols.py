@@ -36,7 +36,7 @@ from lta_bgs.gaits import AMBLE, BOUND, HOP, LIMP, NAMES, NUM_GAITS, PRONK, RUN,
 from lta_policies import profiles
 from lta_policies.commands import still_rows
 from lta_policies.gait_observation import choose_gaits, chooses_at, command_rate
-from lta_sim import constants as C
+from lta_core import constants as C
 
 LEARNED = -1                 # a replay mode: the gait this robot's π_G chooses
 TRANSITION_SHARE = 75.0      # [%] a speed where no gait has more than this is in a transition phase

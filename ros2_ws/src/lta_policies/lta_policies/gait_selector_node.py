@@ -35,10 +35,11 @@ from lta_policies.commands import RUN_FROUDE, froude_gait, is_still
 from lta_policies.gait_observation import DeployedGaitChoice
 from lta_policies.policy_file import DEFAULT_GAIT_POLICY, load_gait_policy_file
 from lta_policies.stand_hold import StandHold
-from lta_sim import constants, conversions, topics
-from lta_sim.inputs import Problem, RejectLog, non_finite_problem, stamp_problem
-from lta_sim.node_runtime import NodeConfigError, qos_for, reliable_qos, run_node
-from lta_sim.tick_node import ModeFollower, TickInputs
+from lta_core import constants, topics
+from lta_core.ros import conversions
+from lta_core.inputs import Problem, RejectLog, non_finite_problem, stamp_problem
+from lta_core.ros.node_runtime import NodeConfigError, qos_for, reliable_qos, run_node
+from lta_core.ros.tick_node import ModeFollower, TickInputs
 
 RELIABLE = reliable_qos()
 

@@ -24,10 +24,11 @@ from lta_bgs.validation import gait_reference_problem
 from lta_policies.observation import joint_targets, locomotion_observation, non_finite_terms
 from lta_policies.policy_file import DEFAULT_VARIANT, load_policy
 from lta_policies.stand_hold import StandHold
-from lta_sim import constants, conversions, topics
-from lta_sim.inputs import Problem, RejectLog, robot_state_problem
-from lta_sim.node_runtime import NodeConfigError, reliable_qos, run_node
-from lta_sim.tick_node import TickInputs
+from lta_core import constants, topics
+from lta_core.ros import conversions
+from lta_core.inputs import Problem, RejectLog, robot_state_problem
+from lta_core.ros.node_runtime import NodeConfigError, reliable_qos, run_node
+from lta_core.ros.tick_node import TickInputs
 
 RELIABLE = reliable_qos()
 

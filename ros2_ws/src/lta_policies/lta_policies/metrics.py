@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lta_sim import constants
+from lta_core import constants
 
 UPRIGHT = np.array([0.0, 0.0, 1.0])
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from lta_estimator.estimator import STATE_DIM, STATE_LAYOUT
-from lta_sim import constants as C
+from lta_core import constants as C
 
 BETA_L_LAYOUT = (("c_ref", 4), ("p_x", 4), ("p_y", 4), ("p_z", 4))   # lta_bgs.scheduler.beta_l
 COMMAND_LAYOUT = (("v_cmd", 3),)

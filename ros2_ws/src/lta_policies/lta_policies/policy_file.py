@@ -7,7 +7,7 @@ from pathlib import Path
 
 from lta_policies.observation import VARIANTS, observation_dim
 from lta_policies.ppo_config import load_actor
-from lta_sim import constants
+from lta_core import constants
 
 DEFAULT_VARIANT = "bio"  # the paper's π_L; the node's ``variant`` parameter chooses another
 

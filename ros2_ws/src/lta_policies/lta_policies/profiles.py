@@ -33,7 +33,7 @@ from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.fig3a import MOVING_GAITS, NOMINAL
 from lta_policies.metrics import (ExternalWork, contact_error, cost_of_transport, mechanical_energy,
                                   torque_saturation)
-from lta_sim import constants as C
+from lta_core import constants as C
 
 PAPER_DATA = Path(__file__).resolve().parents[4].parent / "shared" / "paper_data"
 FIG4_COMMAND = DATA_DIR / "fig4_command.csv"

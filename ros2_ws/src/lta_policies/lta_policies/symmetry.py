@@ -17,7 +17,7 @@ from tensordict import TensorDict
 
 from lta_policies.env import PRIVILEGED_LAYOUT
 from lta_policies.observation import layout_terms, observation_terms
-from lta_sim import constants as C
+from lta_core import constants as C
 
 LEG_MIRROR = np.array([C.LEG_NAMES.index(name) for name in ("FR", "FL", "RR", "RL")])
 JOINTS = len(C.JOINTS_PER_LEG)

@@ -24,9 +24,10 @@ from lta_policies.gait_observation import GAIT_OBS_DIM, DeployedGaitChoice, gait
 from lta_policies.gait_selector_node import RELIABLE, GaitSelectorNode  # noqa: E402
 from lta_policies.policy_file import load_gait_policy_file  # noqa: E402
 from lta_policies.ppo_config import EXPORT_FORMAT  # noqa: E402
-from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.node_runtime import NodeConfigError  # noqa: E402
-from lta_sim.testing import in_process, offer, spin_for, spin_until, standing_state, wire  # noqa: E402
+from lta_core import constants  # noqa: E402
+from lta_core.ros import conversions  # noqa: E402
+from lta_core.ros.node_runtime import NodeConfigError  # noqa: E402
+from lta_core.ros.testing import in_process, offer, spin_for, spin_until, standing_state, wire  # noqa: E402
 
 COLUMN = {name: columns.start for name, columns in gait_observation_terms()}
 V_X, V_DOT_X, LAST_HOP = COLUMN["v_cmd"], COLUMN["v_dot_cmd"], COLUMN["last_gait"] + HOP

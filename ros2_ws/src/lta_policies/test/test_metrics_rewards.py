@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lta_policies import metrics, rewards
-from lta_sim import constants as C
+from lta_core import constants as C
 
 
 def test_psi_is_one_at_zero_and_decreases():

@@ -19,11 +19,12 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from lta_bgs.gaits import NUM_GAITS, TROT  # noqa: E402
 from lta_policies.gait_selector_node import GaitSelectorNode  # noqa: E402
 from lta_policies.locomotion_node import LocomotionPolicyNode  # noqa: E402
-from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.fuzzing import (  # noqa: E402
+from lta_core import constants  # noqa: E402
+from lta_core.ros import conversions  # noqa: E402
+from lta_core.ros.fuzzing import (  # noqa: E402
     Captured, gait_commands, gait_references, robot_states, script_commands, stamps, twists)
-from lta_sim.inputs import joint_command_problem  # noqa: E402
-from lta_sim.testing import clock, in_process, standing_state  # noqa: E402
+from lta_core.inputs import joint_command_problem  # noqa: E402
+from lta_core.ros.testing import clock, in_process, standing_state  # noqa: E402
 
 # The bridge's clock among the events: any stamp it might carry, a reset (going back) included.
 CLOCKS = st.tuples(st.just("ticks.on_clock"), st.builds(Clock, clock=stamps()))

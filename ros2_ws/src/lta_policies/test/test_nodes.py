@@ -14,9 +14,10 @@ from lta_bgs.gaits import BOUND, RUN, STAND, TROT  # noqa: E402
 from lta_policies.commands import froude_gait  # noqa: E402
 from lta_policies.gait_selector_node import GaitSelectorNode  # noqa: E402
 from lta_policies.locomotion_node import RELIABLE, LocomotionPolicyNode  # noqa: E402
-from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.node_runtime import NodeConfigError  # noqa: E402
-from lta_sim.testing import in_process, offer, spin_for, spin_until, standing_state, wire  # noqa: E402
+from lta_core import constants  # noqa: E402
+from lta_core.ros import conversions  # noqa: E402
+from lta_core.ros.node_runtime import NodeConfigError  # noqa: E402
+from lta_core.ros.testing import in_process, offer, spin_for, spin_until, standing_state, wire  # noqa: E402
 
 
 def test_froude_rule_stands_trots_and_runs():
@@ -78,7 +79,7 @@ def test_policy_answers_each_tick_once_both_inputs_arrived_in_either_order():
 
 
 def test_selector_rejects_bad_commands_and_times_out_to_zero(monkeypatch):
-    from lta_sim.conversions import VelocityCommand
+    from lta_core.ros.conversions import VelocityCommand
 
     monkeypatch.setattr(VelocityCommand, "TWIST_TIMEOUT_S", 0.2)
     with in_process(GaitSelectorNode) as (executor, probe, selector):

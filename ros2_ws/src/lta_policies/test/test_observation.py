@@ -12,7 +12,7 @@ from lta_policies.observation import (
     observation_terms,
     joint_targets,
 )
-from lta_sim import constants as C
+from lta_core import constants as C
 
 S_NAMES = [name for name, _ in STATE_LAYOUT]
 # The paper's s: gravity 3, q 12, omega 3, q_dot 12, v 3, z 1, tau 12, c 4.

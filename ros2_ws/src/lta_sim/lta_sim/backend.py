@@ -1,4 +1,4 @@
-"""MuJoCo behind the robot boundary (``lta_sim.backend_interface.Backend``), for 1 or N robots.
+"""MuJoCo behind the robot boundary (``lta_core.backend_interface.Backend``), for 1 or N robots.
 
 Everything above the boundary (the bridge, the training env, the estimator benchmark) sends
 joint targets and PD gains once per control period and gets back sensor data sigma and
@@ -14,11 +14,11 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from lta_sim import constants as C
-from lta_sim.backend_interface import Backend, Viewable
+from lta_core import constants as C
+from lta_core.backend_interface import Backend, Viewable
 from lta_sim.model import build_model, model_index, set_pd_gains
-from lta_sim.rotations import quat_to_matrix
-from lta_sim.state import GroundTruth, SensorData
+from lta_core.rotations import quat_to_matrix
+from lta_core.state import GroundTruth, SensorData
 from lta_sim.terrain import Terrain, make_terrain
 
 CONTACT_FORCE_THRESHOLD = 1.0   # a foot is in contact above this normal force [N]

@@ -14,7 +14,7 @@ import time
 import mujoco
 import numpy as np
 
-from lta_sim import constants as C
+from lta_core import constants as C
 from lta_sim.backend import MujocoBackend
 from lta_sim.model import CONTACT_SETS, build_model, model_index, set_pd_gains
 from lta_sim.terrain import TERRAINS, Terrain, make_terrain

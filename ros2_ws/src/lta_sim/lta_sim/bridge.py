@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lta_sim import constants
-from lta_sim.backend_interface import Backend
-from lta_sim.inputs import JointTargets
+from lta_core import constants
+from lta_core.backend_interface import Backend
+from lta_core.inputs import JointTargets
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
 MODES = (LOCKSTEP, REALTIME)

@@ -2,7 +2,7 @@
 
 Publishes /clock, SimGroundTruth, sensor_msgs/Imu, sensor_msgs/JointState and SensorState (sigma)
 at every tick it offers; applies JointCommand (q*, Kp, Kd), clipped to the joint limits and the
-gain range (``lta_sim.inputs.read_joint_command``); ``/lta/sim/reset`` re-spawns the robot. When
+gain range (``lta_core.inputs.read_joint_command``); ``/lta/sim/reset`` re-spawns the robot. When
 to step and towards what (lockstep, real time, watchdog, stand pose) is ``BridgeCore``'s to
 decide; the backend is built by ``make_backend`` from the node's parameters (MuJoCo by default,
 injected in tests). Decisions: docs/backend.md, docs/design.md ("Bridge node").
@@ -19,13 +19,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
-from lta_sim import constants, conversions, topics
-from lta_sim.backend_interface import Backend, Viewable
+from lta_core import constants, topics
+from lta_core.ros import conversions
+from lta_core.backend_interface import Backend, Viewable
 from lta_sim.bridge import HEARTBEAT_S, BridgeConfig, BridgeCore, Output
-from lta_sim.inputs import RejectLog, read_joint_command, stamp_problem
-from lta_sim.node_runtime import NodeConfigError, display_problem, qos_for, reliable_qos, run_node
+from lta_core.inputs import RejectLog, read_joint_command, stamp_problem
+from lta_core.ros.node_runtime import NodeConfigError, display_problem, qos_for, reliable_qos, run_node
 from lta_sim.terrain import TERRAINS
-from lta_sim.tick_node import ModeFollower, publishers_of
+from lta_core.ros.tick_node import ModeFollower, publishers_of
 
 RELIABLE = reliable_qos()
 COMMANDERS_CHECK_S = 1.0   # how often the publishers of joint commands are counted [s]
@@ -64,7 +65,7 @@ class BridgeNode(Node):
         # A line every status_period s of simulated time (0: none) showing that the robot walks.
         status_period = float(self.declare_parameter("status_period", 5.0).value)
         # With a command script in the stack, lockstep advances only once the script has announced
-        # the next tick's command (lta_sim.conversions.VelocityCommand): a run is then reproducible
+        # the next tick's command (lta_core.ros.conversions.VelocityCommand): a run is then reproducible
         # however late the script player starts or however busy the machine is.
         wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
         try:

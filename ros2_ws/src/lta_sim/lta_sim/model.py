@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 import pybullet_data
 
-from lta_sim import constants as C
+from lta_core import constants as C
 from lta_sim.terrain import Terrain
 
 A1_URDF = os.path.join(pybullet_data.getDataPath(), "a1", "a1.urdf")

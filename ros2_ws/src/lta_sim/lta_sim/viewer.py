@@ -8,7 +8,7 @@ from __future__ import annotations
 import mujoco
 import mujoco.viewer
 
-from lta_sim.backend_interface import Viewable
+from lta_core.backend_interface import Viewable
 
 
 class Viewer:

@@ -6,10 +6,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from lta_sim import constants as C
+from lta_core import constants as C
 from lta_sim.backend import MujocoBackend
-from lta_sim.backend_interface import Backend, Viewable
-from lta_sim.testing import FakeBackend
+from lta_core.backend_interface import Backend, Viewable
+from lta_core.ros.testing import FakeBackend
 
 SEC = int(round(1.0 / C.CONTROL_DT))      # control steps per second
 

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lta_sim import constants as C
+from lta_core import constants as C
 from lta_sim.bridge import HEARTBEAT_S, BridgeConfig, BridgeCore, Output
-from lta_sim.inputs import JointTargets
-from lta_sim.testing import FakeBackend
+from lta_core.inputs import JointTargets
+from lta_core.ros.testing import FakeBackend
 
 DT = C.CONTROL_DT
 WALK = JointTargets(C.NOMINAL_Q + 0.1, 30.0, 1.5)  # a command unlike the stand pose and damping

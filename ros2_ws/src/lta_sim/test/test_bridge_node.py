@@ -17,11 +17,12 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from lta_msgs.msg import JointCommand, SensorState, SimGroundTruth  # noqa: E402
 
-from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.inputs import MAX_KP  # noqa: E402
-from lta_sim.node_runtime import READY_LINE, reliable_qos  # noqa: E402
-from lta_sim.testing import FakeBackend, in_process, wait_until, wire  # noqa: E402
-from lta_sim.testing import spin_until as spin_executor_until  # noqa: E402
+from lta_core import constants  # noqa: E402
+from lta_core.ros import conversions  # noqa: E402
+from lta_core.inputs import MAX_KP  # noqa: E402
+from lta_core.ros.node_runtime import READY_LINE, reliable_qos  # noqa: E402
+from lta_core.ros.testing import FakeBackend, in_process, wait_until, wire  # noqa: E402
+from lta_core.ros.testing import spin_until as spin_executor_until  # noqa: E402
 
 RELIABLE = reliable_qos()
 

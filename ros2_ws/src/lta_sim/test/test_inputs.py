@@ -14,11 +14,12 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from lta_msgs.msg import JointCommand, RobotState  # noqa: E402
 
-from lta_sim import constants, conversions  # noqa: E402
-from lta_sim.fuzzing import joint_commands, script_commands  # noqa: E402
-from lta_sim.inputs import (  # noqa: E402
+from lta_core import constants  # noqa: E402
+from lta_core.ros import conversions  # noqa: E402
+from lta_core.ros.fuzzing import joint_commands, script_commands  # noqa: E402
+from lta_core.inputs import (  # noqa: E402
     MAX_KD, MAX_KP, Problem, RejectLog, joint_command_problem, read_joint_command, robot_state_problem, stamp_problem)
-from lta_sim.testing import in_process  # noqa: E402
+from lta_core.ros.testing import in_process  # noqa: E402
 
 
 def valid_command(**changes) -> JointCommand:

@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from lta_sim import constants as C
+from lta_core import constants as C
 from lta_sim.model import A1_URDF, CONTACT_SETS, build_model, model_index, set_pd_gains
 from lta_sim.terrain import make_terrain
 

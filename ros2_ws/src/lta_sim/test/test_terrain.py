@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from lta_sim.constants import NOMINAL_BASE_HEIGHT, NOMINAL_Q
+from lta_core.constants import NOMINAL_BASE_HEIGHT, NOMINAL_Q
 from lta_sim.model import FOOT_FRICTION, build_model, model_index
 from lta_sim.terrain import (CURRICULUM_BAND_WIDTH, CURRICULUM_HALF_SIZE, CURRICULUM_MAX_HEIGHTS,
                              FRACTAL_MAX_HEIGHT, HALF_SIZE, LOW_FRICTION, LOW_FRICTION_PATCH, STEP_HEIGHT,

@@ -14,9 +14,9 @@ from geometry_msgs.msg import Quaternion, Twist
 from lta_msgs.msg import GaitCommand, JointCommand, SensorState, SimGroundTruth
 from sensor_msgs.msg import Imu, JointState
 
-from lta_sim import constants
-from lta_sim.inputs import Problem, twist_problem
-from lta_sim.state import GroundTruth, SensorData
+from lta_core import constants
+from lta_core.inputs import Problem, twist_problem
+from lta_core.state import GroundTruth, SensorData
 
 
 def stamp(seconds: float) -> Time:
@@ -124,7 +124,7 @@ class VelocityCommand:
 
     Tools publish plain Twist on /cmd_vel. The command-script player also sends every tick's
     command ahead of time as an ``lta_msgs/ScriptCommand`` stamped with its tick, latched; while
-    the script drives (``lta_sim.ticks.CommandMode``) a tick that has one uses it, so in lockstep
+    the script drives (``lta_core.ticks.CommandMode``) a tick that has one uses it, so in lockstep
     the command at each tick does not depend on message order or machine load. Otherwise the
     latest Twist holds.
     """

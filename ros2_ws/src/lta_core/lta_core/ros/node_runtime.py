@@ -1,7 +1,7 @@
 """How every LTA node process starts, reports ready and stops.
 
 The orchestrator (``lta_bringup.run``) waits for ``READY_LINE`` on a node's stdout before it
-starts the clock of the run; lta_sim holds this because every other package depends on it.
+starts the clock of the run; lta_core.ros holds it because every node shares it.
 """
 
 from __future__ import annotations
@@ -48,8 +48,8 @@ def latched_qos(depth: int):
 
 
 def qos_for(topic: str):
-    """The QoS of one of LTA's topics (lta_sim.topics): latched where it says so, else reliable."""
-    from lta_sim.topics import LATCHED_DEPTH
+    """The QoS of one of LTA's topics (lta_core.topics): latched where it says so, else reliable."""
+    from lta_core.topics import LATCHED_DEPTH
 
     return latched_qos(LATCHED_DEPTH[topic]) if topic in LATCHED_DEPTH else reliable_qos()
 

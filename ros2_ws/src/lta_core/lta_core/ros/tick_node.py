@@ -1,4 +1,4 @@
-"""The ROS side of the tick protocol (``lta_sim.ticks``), shared by every tick-driven node.
+"""The ROS side of the tick protocol (``lta_core.ticks``), shared by every tick-driven node.
 
 ``TickInputs`` hears the bridge's /clock, starts a new episode when it goes back (the node's own
 ``on_episode`` resets its core), passes each tick message through the protocol, answers re-offered
@@ -13,10 +13,11 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from lta_sim import conversions, topics
-from lta_sim.inputs import Problem, RejectLog, stamp_problem
-from lta_sim.node_runtime import qos_for, reliable_qos
-from lta_sim.ticks import SCRIPT, TELEOP, CommandMode, TickProtocol
+from lta_core import topics
+from lta_core.ros import conversions
+from lta_core.inputs import Problem, RejectLog, stamp_problem
+from lta_core.ros.node_runtime import qos_for, reliable_qos
+from lta_core.ticks import SCRIPT, TELEOP, CommandMode, TickProtocol
 
 
 

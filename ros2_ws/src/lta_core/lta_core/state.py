@@ -1,7 +1,7 @@
 """Batched arrays that cross the backend boundary: sensor data sigma and simulator truth.
 
 Every field is shaped (N, ...) for N robots; a node uses N = 1. Orders as in
-``lta_sim.constants`` (legs FL, FR, RL, RR; joints hip, thigh, calf).
+``lta_core.constants`` (legs FL, FR, RL, RR; joints hip, thigh, calf).
 """
 
 from __future__ import annotations

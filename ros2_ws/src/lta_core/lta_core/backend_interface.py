@@ -1,7 +1,7 @@
 """The robot boundary: the one interface every user of a (simulated or real) A1 talks to.
 
 Above it: the bridge (``lta_sim.bridge``), the training env, the estimator benchmark. Below it:
-``lta_sim.backend.MujocoBackend`` (the reference), ``lta_sim.testing.FakeBackend`` (tests, no
+``lta_sim.backend.MujocoBackend`` (the reference), ``lta_core.ros.testing.FakeBackend`` (tests, no
 MuJoCo), and one day a hardware backend (contract: docs/hardware_backend.md). This module imports
 no simulator, so a backend that needs none does not load one. Decisions: docs/backend.md.
 """
@@ -12,7 +12,7 @@ import abc
 
 import numpy as np
 
-from lta_sim.state import GroundTruth, SensorData
+from lta_core.state import GroundTruth, SensorData
 
 
 class Backend(abc.ABC):
@@ -22,7 +22,7 @@ class Backend(abc.ABC):
         num_envs:   N, the number of robots.
         control_dt: seconds of robot time one ``step`` advances.
 
-    Arrays are numpy, batched over robots first; orders as in ``lta_sim.constants`` (legs
+    Arrays are numpy, batched over robots first; orders as in ``lta_core.constants`` (legs
     FL, FR, RL, RR; joints hip, thigh, calf); units SI; frames REP 103. ``reset``, ``push``,
     ``set_base_height`` and ``set_dynamics`` are the simulator's: a hardware backend does what
     docs/hardware_backend.md section 6 says (``NotImplementedError`` for what would move the robot).

@@ -8,9 +8,9 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from lta_sim import constants as C
-from lta_sim.backend_interface import Backend
-from lta_sim.state import GroundTruth, SensorData
+from lta_core import constants as C
+from lta_core.backend_interface import Backend
+from lta_core.state import GroundTruth, SensorData
 
 
 class FakeBackend(Backend):
@@ -123,7 +123,8 @@ def standing_state(k: int):
     import numpy as np
     from lta_msgs.msg import RobotState
 
-    from lta_sim import constants, conversions
+    from lta_core import constants
+    from lta_core.ros import conversions
 
     msg = RobotState(base_height=constants.NOMINAL_BASE_HEIGHT, valid=True)
     msg.header.stamp = conversions.stamp(k * constants.CONTROL_DT)
@@ -135,17 +136,18 @@ def standing_state(k: int):
 
 def clock(k: int):
     """The bridge's /clock offering tick k: every tick-driven node takes only that tick, or the
-    one after it (``lta_sim.ticks``)."""
+    one after it (``lta_core.ticks``)."""
     from rosgraph_msgs.msg import Clock
 
-    from lta_sim import constants, conversions
+    from lta_core import constants
+    from lta_core.ros import conversions
 
     return Clock(clock=conversions.stamp(k * constants.CONTROL_DT))
 
 
 def offer(executor, clock_publisher, k: int, *nodes) -> None:
     """Publish /clock at tick k and spin until each of ``nodes`` has heard it."""
-    from lta_sim import conversions
+    from lta_core.ros import conversions
 
     msg = clock(k)
     clock_publisher.publish(msg)

@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from lta_sim import constants
+from lta_core import constants
 
 # JointCommand gains above ten times the trained ones are a foreign controller's mistake, and
 # MuJoCo's PD (Kp q* - Kp q) loses every digit to cancellation long before the gains overflow.

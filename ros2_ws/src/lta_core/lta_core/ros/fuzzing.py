@@ -14,7 +14,8 @@ from geometry_msgs.msg import Quaternion, Twist
 from hypothesis import strategies as st
 from lta_msgs.msg import GaitCommand, GaitReference, JointCommand, RobotState, ScriptCommand, SensorState
 
-from lta_sim import constants, conversions
+from lta_core import constants
+from lta_core.ros import conversions
 
 EXTREMES = (math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, 0.0, -0.0)
 UINT8 = st.integers(0, 255)

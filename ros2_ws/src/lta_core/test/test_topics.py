@@ -1,11 +1,11 @@
-"""lta_sim.topics is the one place of the stack's topic names and their QoS."""
+"""lta_core.topics is the one place of the stack's topic names and their QoS."""
 
 import re
 from pathlib import Path
 
 import pytest
 
-from lta_sim import topics
+from lta_core import topics
 
 SRC = Path(__file__).resolve().parents[2]
 NAMES = {value for key, value in vars(topics).items() if key.isupper() and isinstance(value, str)}
@@ -19,7 +19,7 @@ def test_no_source_file_spells_a_topic_name_of_its_own():
         for number, line in enumerate(path.read_text().splitlines(), 1):
             if any(f'"{name}"' in line for name in NAMES):
                 spelled.append(f"{path.relative_to(SRC)}:{number}: {line.strip()}")
-    assert not spelled, "use lta_sim.topics:\n" + "\n".join(spelled)
+    assert not spelled, "use lta_core.topics:\n" + "\n".join(spelled)
 
 
 def test_names_are_unique_and_latched_topics_are_known():
@@ -33,7 +33,7 @@ def test_qos_for_latches_only_the_latched_topics():
     pytest.importorskip("rclpy")
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-    from lta_sim.node_runtime import qos_for
+    from lta_core.ros.node_runtime import qos_for
 
     script = qos_for(topics.SCRIPT_COMMAND)
     assert script.durability == DurabilityPolicy.TRANSIENT_LOCAL and script.depth == 200

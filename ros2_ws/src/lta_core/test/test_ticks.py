@@ -1,8 +1,8 @@
-"""The tick protocol's core (``lta_sim.ticks``): the bridge's clock, episodes, re-offers, drops."""
+"""The tick protocol's core (``lta_core.ticks``): the bridge's clock, episodes, re-offers, drops."""
 
 from __future__ import annotations
 
-from lta_sim.ticks import LATE_TICKS, SCRIPT, TELEOP, CommandMode, TickClock, TickProtocol
+from lta_core.ticks import LATE_TICKS, SCRIPT, TELEOP, CommandMode, TickClock, TickProtocol
 
 DT = 10_000_000  # 10 ms in ns
 

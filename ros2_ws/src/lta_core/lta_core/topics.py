@@ -2,7 +2,7 @@
 
 Control topics are reliable and volatile (a lost tick would stall lockstep; DESIGN 4); the latched
 ones are reliable and transient-local, keeping their last ``LATCHED_DEPTH`` messages for a node
-that starts late. ``lta_sim.node_runtime.qos_for`` builds the rclpy profile of a name. Pure.
+that starts late. ``lta_core.ros.node_runtime.qos_for`` builds the rclpy profile of a name. Pure.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 import numpy as np
 
-from lta_sim.rotations import cross, quat_to_matrix
+from lta_core.rotations import cross, quat_to_matrix
 
 
 def test_quat_to_matrix_is_a_rotation_and_matches_known_turns():
