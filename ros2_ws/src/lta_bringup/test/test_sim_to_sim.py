@@ -31,7 +31,8 @@ from lta_policies.commands import parse_entries, step_at
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig, RandomizationConfig
 from lta_policies.gait_observation import GAIT_OBS_DIM, gait_observation_terms, load_gait_policy
 from lta_policies.gait_protocols import LEARNED, ChosenReplayCommands, GaitChooser, GaitPolicy
-from lta_policies.ppo_config import EXPORT_FORMAT, load_actor
+from lta_policies.ppo_config import load_actor
+from lta_policies.testing import write_linear_gait_policy
 from lta_core import constants
 from lta_core.ros import conversions
 
@@ -135,12 +136,7 @@ def rule_pi_g(path):
     bias[TROT] = 0.0
     weight[RUN, column["v_cmd"]], bias[RUN] = 10.0, -12.0
     weight[BOUND, column["v_dot_cmd"]], bias[BOUND] = 0.1, -2.0
-    torch.save({"format": EXPORT_FORMAT, "layer_dims": [GAIT_OBS_DIM, NUM_GAITS], "activation": "LeakyReLU",
-                "activation_param": 0.01, "obs_eps": 0.0, "obs_groups": ["policy"], "train_std": None,
-                "state_dict": {"obs_mean": torch.zeros(GAIT_OBS_DIM), "obs_std": torch.ones(GAIT_OBS_DIM),
-                               "mlp.0.weight": torch.as_tensor(weight, dtype=torch.float32),
-                               "mlp.0.bias": torch.as_tensor(bias, dtype=torch.float32)}}, path)
-    return path
+    return write_linear_gait_policy(path, weight, bias)
 
 
 def learned_env_rollout(steps: int, pi_g_path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

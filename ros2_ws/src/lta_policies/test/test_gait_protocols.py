@@ -13,21 +13,11 @@ from lta_policies import SHIPPED_LOCOMOTION_POLICY, evaluate_gait, gait_protocol
 from lta_policies.commands import still_rows
 from lta_policies.evaluate import main as evaluate_main
 from lta_policies.gait_observation import GAIT_OBS_DIM, load_gait_policy
-from lta_policies.ppo_config import EXPORT_FORMAT
+from lta_policies.testing import write_linear_gait_policy
 
 torch.set_num_threads(1)
 V_X = 60   # o_G column of v_cmd's x (lta_policies.gait_observation)
 RUN_ABOVE = 1.2
-
-
-def write_pi_g(path, weight: np.ndarray, bias: np.ndarray):
-    """A deployed π_G of one linear layer, logits = W o_G + b, in the lta_actor/1 format."""
-    torch.save({"format": EXPORT_FORMAT, "layer_dims": [GAIT_OBS_DIM, NUM_GAITS], "activation": "LeakyReLU",
-                "activation_param": 0.01, "obs_eps": 0.0, "obs_groups": ["policy"], "train_std": None,
-                "state_dict": {"obs_mean": torch.zeros(GAIT_OBS_DIM), "obs_std": torch.ones(GAIT_OBS_DIM),
-                               "mlp.0.weight": torch.as_tensor(weight, dtype=torch.float32),
-                               "mlp.0.bias": torch.as_tensor(bias, dtype=torch.float32)}}, path)
-    return path
 
 
 def speed_rule_pi_g(path):
@@ -36,7 +26,7 @@ def speed_rule_pi_g(path):
     bias[TROT] = 0.0
     weight[STAND, V_X], bias[STAND] = -20.0, 1.0
     weight[RUN, V_X], bias[RUN] = 10.0, -10.0 * RUN_ABOVE
-    return write_pi_g(path, weight, bias)
+    return write_linear_gait_policy(path, weight, bias)
 
 
 def speed_rule(v_x: np.ndarray) -> np.ndarray:
@@ -46,7 +36,7 @@ def speed_rule(v_x: np.ndarray) -> np.ndarray:
 def always_run_pi_g(path):
     bias = np.full(NUM_GAITS, -1.0)
     bias[RUN] = 1.0
-    return write_pi_g(path, np.zeros((NUM_GAITS, GAIT_OBS_DIM)), bias)
+    return write_linear_gait_policy(path, np.zeros((NUM_GAITS, GAIT_OBS_DIM)), bias)
 
 
 # --- the figures' rules ---------------------------------------------------------------------------

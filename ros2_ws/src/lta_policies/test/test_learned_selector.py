@@ -11,7 +11,6 @@ import sys
 
 import numpy as np
 import pytest
-import torch
 
 rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import Twist  # noqa: E402
@@ -23,7 +22,7 @@ from lta_bgs.gaits import BOUND, HOP, LIMP, NUM_GAITS, RUN, STAND, TROT  # noqa:
 from lta_policies.gait_observation import GAIT_OBS_DIM, DeployedGaitChoice, gait_observation_terms  # noqa: E402
 from lta_policies.gait_selector_node import RELIABLE, GaitSelectorNode  # noqa: E402
 from lta_policies.policy_file import load_gait_policy_file  # noqa: E402
-from lta_policies.ppo_config import EXPORT_FORMAT  # noqa: E402
+from lta_policies.testing import write_linear_gait_policy  # noqa: E402
 from lta_core import constants  # noqa: E402
 from lta_core.ros import conversions  # noqa: E402
 from lta_core.ros.node_runtime import NodeConfigError  # noqa: E402
@@ -32,16 +31,6 @@ from lta_core.ros.testing import in_process, offer, spin_for, spin_until, standi
 COLUMN = {name: columns.start for name, columns in gait_observation_terms()}
 V_X, V_DOT_X, LAST_HOP = COLUMN["v_cmd"], COLUMN["v_dot_cmd"], COLUMN["last_gait"] + HOP
 DT_NS = int(round(constants.CONTROL_DT * 1e9))
-
-
-def write_pi_g(path, weight: np.ndarray, bias: np.ndarray, inputs: int = GAIT_OBS_DIM):
-    """A deployed π_G of one linear layer, logits = W o_G + b, in the lta_actor/1 format."""
-    torch.save({"format": EXPORT_FORMAT, "layer_dims": [inputs, NUM_GAITS], "activation": "LeakyReLU",
-                "activation_param": 0.01, "obs_eps": 0.0, "obs_groups": ["policy"], "train_std": None,
-                "state_dict": {"obs_mean": torch.zeros(inputs), "obs_std": torch.ones(inputs),
-                               "mlp.0.weight": torch.as_tensor(weight, dtype=torch.float32),
-                               "mlp.0.bias": torch.as_tensor(bias, dtype=torch.float32)}}, path)
-    return path
 
 
 def rule_pi_g(path):
@@ -53,7 +42,7 @@ def rule_pi_g(path):
     weight[RUN, V_X], bias[RUN] = 10.0, -12.0
     weight[BOUND, V_DOT_X], bias[BOUND] = 0.1, -2.0
     weight[LIMP, LAST_HOP], bias[LIMP] = 105.0, -100.0
-    return write_pi_g(path, weight, bias)
+    return write_linear_gait_policy(path, weight, bias)
 
 
 def learned_selector(path, wait: bool = True):
@@ -195,7 +184,7 @@ def test_the_core_chooses_every_policy_ratio_ticks_and_differences_the_commands(
 # --- bad π_G files ---------------------------------------------------------------------------------
 def bad_files(tmp_path) -> list[tuple[str, str]]:
     (tmp_path / "corrupt.pt").write_text("PK garbage")
-    write_pi_g(tmp_path / "small.pt", np.zeros((NUM_GAITS, GAIT_OBS_DIM - 1)), np.zeros(NUM_GAITS), GAIT_OBS_DIM - 1)
+    write_linear_gait_policy(tmp_path / "small.pt", np.zeros((NUM_GAITS, GAIT_OBS_DIM - 1)), np.zeros(NUM_GAITS), GAIT_OBS_DIM - 1)
     rule_pi_g(tmp_path / "ratio.pt")
     (tmp_path / "ratio.json").write_text(json.dumps({"settings": {"policy_ratio": 0}}))
     return [(str(tmp_path / "corrupt.pt"), "is not a π_G deployment file"),
