@@ -82,6 +82,12 @@ def beta_l(contact_ref: np.ndarray, p_x: np.ndarray, p_y: np.ndarray, p_z: np.nd
     return np.concatenate([np.asarray(contact_ref, dtype=float), p_x, p_y, p_z], axis=1)
 
 
+def beta_g(contact_ref: np.ndarray, p_z: np.ndarray, omega_stab: np.ndarray, in_transition: np.ndarray) -> np.ndarray:
+    """(N, 10) = [c_ref, p_z, Omega_stab, kappa], the observation of pi_G (Methods); (N, 4), (N, 4), (N,), (N,)."""
+    return np.concatenate([np.asarray(contact_ref, dtype=float), p_z, np.asarray(omega_stab, dtype=float)[:, None],
+                           np.asarray(in_transition, dtype=float)[:, None]], axis=1)
+
+
 @dataclass(frozen=True)
 class GaitOutput:
     """One tick of the scheduler for N robots. Leg order FL, FR, RL, RR."""
@@ -107,9 +113,7 @@ class GaitOutput:
     @property
     def beta_G(self) -> np.ndarray:
         """(N, 10) = [c_ref, p_z, Omega_stab, kappa], the observation of pi_G (Methods)."""
-        return np.concatenate(
-            [self.contact_ref.astype(float), self.p_z, self.omega_stab[:, None],
-             self.in_transition[:, None].astype(float)], axis=1)
+        return beta_g(self.contact_ref, self.p_z, self.omega_stab, self.in_transition)
 
 
 def _batch(x, shape: tuple[int, ...], name: str, dtype=float) -> np.ndarray:

@@ -29,8 +29,7 @@ from lta_policies.commands import still_rows
 from lta_policies.curriculum import TerrainCurriculum
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig, RandomizationConfig
 from lta_policies.gait_observation import command_rate, gait_from_logits, gait_observation, non_finite_gait_terms
-from lta_policies.metrics import (ExternalWork, contact_error, cost_of_transport, mechanical_energy,
-                                  torque_saturation)
+from lta_policies.metrics import TickMetrics
 from lta_policies.policy_file import load_policy
 from lta_core import constants as C
 from lta_sim.terrain import CURRICULUM_MAX_HEIGHTS, curriculum_level_at
@@ -172,8 +171,7 @@ class GaitEnv:
                                                        np.random.default_rng([cfg.seed, 3]), cfg.max_terrain_level)
         self.dt = self.loco.dt * self.ratio
         self.max_episode_length = int(np.ceil(self.loco.max_episode_length / self.ratio))
-        self.work = ExternalWork(n)
-        self.last_phase = self.loco.reference.phase[:, 0].copy()
+        self.metrics = TickMetrics(self.loco.reference.phase[:, 0])
         self.last_gait = np.full(n, STAND)
         self.episode_sums: dict[str, np.ndarray] = defaultdict(lambda: np.zeros(n))
         self.episode_steps = np.zeros(n)
@@ -223,8 +221,7 @@ class GaitEnv:
             timed_out |= live & time_out
             if done.any():
                 ids = np.flatnonzero(done)
-                self.work.reset(ids)
-                self.last_phase[ids] = loco.reference.phase[ids, 0]
+                self.metrics.reset(ids, loco.reference.phase[ids, 0])
             live &= ~done
         t2 = time.perf_counter()
         metrics = {name: sums[name] / ticks for name in ("torque_saturation", "contact_error", "external_work")}
@@ -254,21 +251,10 @@ class GaitEnv:
         """This control tick's velocity kernel and metrics, from its record (taken before any reset:
         a robot that fell is judged on its fall, not on its respawn)."""
         record = self.loco.last_step
-        sensor, truth, ref, v_cmd = record.sensor, record.truth, record.reference, record.v_cmd
-        kinetic, potential = mechanical_energy(C.TOTAL_MASS, C.TRUNK_INERTIA, truth.base_linear_velocity,
-                                               truth.base_angular_velocity, truth.base_height)
-        restart = ref.phase[:, 0] < self.last_phase      # the leading leg's phase wrapped: a new cycle
-        self.last_phase = ref.phase[:, 0].copy()
+        truth = record.truth
         v_planar = np.concatenate([truth.base_linear_velocity_body[:, :2], truth.base_angular_velocity[:, 2:3]], axis=1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            cot = cost_of_transport(sensor.tau, sensor.q_dot, v_cmd)
-        return {
-            "velocity": gait_rewards.velocity_reward(v_planar, v_cmd, self.cfg.rewards.velocity_scale),
-            "cot": cot,
-            "torque_saturation": torque_saturation(sensor.tau),
-            "contact_error": contact_error(truth.foot_contact, ref.contact_ref),
-            "external_work": self.work.update(kinetic, potential, restart),
-        }
+        return {"velocity": gait_rewards.velocity_reward(v_planar, record.v_cmd, self.cfg.rewards.velocity_scale),
+                **self.metrics.update(record)}
 
     def _terrain_height(self) -> np.ndarray:
         """(N,) the highest point of the terrain each robot is on [m]."""
@@ -285,7 +271,7 @@ class GaitEnv:
         bad = non_finite_gait_terms(policy_obs)
         if bad:
             raise FloatingPointError(f"non-finite π_G observation term(s): {'; '.join(bad)}")
-        extra = np.stack([self.work.total, self._terrain_height()], axis=1)
+        extra = np.stack([self.metrics.work.total, self._terrain_height()], axis=1)
         as_tensor = lambda a: torch.as_tensor(a, dtype=torch.float32, device=self.device)  # noqa: E731
         privileged = torch.cat([loco.observations["privileged"].to(self.device), as_tensor(extra)], dim=1)
         return TensorDict({"policy": as_tensor(policy_obs), "privileged": privileged}, batch_size=[self.num_envs])

@@ -18,7 +18,7 @@ import torch
 
 from lta_bgs.gaits import NUM_GAITS, STAND
 from lta_estimator.estimator import STATE_LAYOUT
-from lta_policies.observation import layout_terms
+from lta_policies.observation import layout_terms, non_finite_layout_terms
 
 BETA_G_LAYOUT = (("c_ref", 4), ("p_z", 4), ("omega_stab", 1), ("kappa", 1))   # GaitOutput.beta_G
 GAIT_COMMAND_LAYOUT = (("v_cmd", 3), ("v_dot_cmd", 3), ("last_gait", NUM_GAITS))
@@ -44,15 +44,7 @@ def gait_observation_terms() -> list[tuple[str, slice]]:
 
 def non_finite_gait_terms(observation: np.ndarray) -> list[str]:
     """The terms of o_G (N, 74) holding NaN or inf, each with the first robots it is in."""
-    bad = ~np.isfinite(observation)
-    if not bad.any():
-        return []
-    found = []
-    for name, columns in gait_observation_terms():
-        robots = np.flatnonzero(bad[:, columns].any(axis=1))
-        if len(robots):
-            found.append(f"{name} (robots {', '.join(map(str, robots[:5]))}{', ...' if len(robots) > 5 else ''})")
-    return found
+    return non_finite_layout_terms(observation, gait_observation_terms())
 
 
 def gait_from_logits(logits: torch.Tensor | np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ from lta_msgs.msg import GaitCommand, GaitReference, RobotState, ScriptCommand
 from rclpy.node import Node
 
 from lta_bgs.gaits import NAMES, STAND, parse_gait
+from lta_bgs.scheduler import beta_g
 from lta_bgs.validation import gait_id_problem
 from lta_estimator.node import estimated_state
 from lta_policies.commands import RUN_FROUDE, froude_gait, is_still
@@ -125,10 +126,10 @@ class GaitSelectorNode(Node):
         if problem := stamp_problem(msg.header.stamp):
             self.reject(topics.GAIT_REFERENCE, problem, "dropped")
             return
-        beta_g = np.concatenate([np.asarray(msg.contact_ref, dtype=float), np.asarray(msg.foot_z_ref, dtype=float),
-                                 [msg.omega_stab, float(msg.in_transition)]])   # GaitOutput.beta_G's order
+        beta = beta_g(np.asarray(msg.contact_ref)[None], np.asarray(msg.foot_z_ref, dtype=float)[None],
+                      np.array([msg.omega_stab]), np.array([msg.in_transition]))[0]
         try:
-            self.learned.observe(conversions.nanoseconds(msg.header.stamp), beta_g)
+            self.learned.observe(conversions.nanoseconds(msg.header.stamp), beta)
         except FloatingPointError as error:
             self.reject(topics.GAIT_REFERENCE, Problem("non-finite π_G observation", str(error).partition(": ")[2]),
                         f"π_G keeps {NAMES[self.learned.gait]}")

@@ -86,3 +86,32 @@ class ExternalWork:
         self.total = np.where(cycle_restart, 0.0, self.total) + delta
         self.kinetic, self.potential = kinetic.copy(), potential.copy()
         return self.total.copy()
+
+
+class TickMetrics:
+    """The four metrics of each control tick for N robots, from the training env's step record
+    (``env.StepRecord``: sensor, truth, reference, v_cmd): CoT (NaN at a zero command), τ_%,
+    contact error and W_ext over the running gait cycle, which restarts when the leading leg's
+    phase wraps. ``last_phase`` (N,): that phase before the first tick."""
+
+    def __init__(self, last_phase: np.ndarray) -> None:
+        self.last_phase = np.array(last_phase, dtype=float)
+        self.work = ExternalWork(len(self.last_phase))
+
+    def reset(self, env_ids: np.ndarray, phase: np.ndarray) -> None:
+        """Robots ``env_ids`` start an episode with the leading leg at ``phase``."""
+        self.work.reset(env_ids)
+        self.last_phase[env_ids] = phase
+
+    def update(self, step) -> dict[str, np.ndarray]:
+        truth, sensor, ref = step.truth, step.sensor, step.reference
+        kinetic, potential = mechanical_energy(constants.TOTAL_MASS, constants.TRUNK_INERTIA,
+                                               truth.base_linear_velocity, truth.base_angular_velocity,
+                                               truth.base_height)
+        restart = ref.phase[:, 0] < self.last_phase
+        self.last_phase = ref.phase[:, 0].copy()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cot = cost_of_transport(sensor.tau, sensor.q_dot, step.v_cmd)
+        return {"cot": cot, "torque_saturation": torque_saturation(sensor.tau),
+                "contact_error": contact_error(truth.foot_contact, ref.contact_ref),
+                "external_work": self.work.update(kinetic, potential, restart)}

@@ -49,11 +49,17 @@ def layout_terms(groups: list[tuple[str, tuple[tuple[str, int], ...]]]) -> list[
 
 def non_finite_terms(observation: np.ndarray, variant: str) -> list[str]:
     """The terms of o_L (N, dim) holding NaN or inf, each with the first robots it is in."""
+    return non_finite_layout_terms(observation, observation_terms(variant))
+
+
+def non_finite_layout_terms(observation: np.ndarray, terms: list[tuple[str, slice]]) -> list[str]:
+    """The ``terms`` ((name, columns), as ``layout_terms`` gives them) of an observation (N, dim)
+    holding NaN or inf, each with the first robots it is in."""
     bad = ~np.isfinite(observation)
     if not bad.any():
         return []
     found = []
-    for name, columns in observation_terms(variant):
+    for name, columns in terms:
         robots = np.flatnonzero(bad[:, columns].any(axis=1))
         if len(robots):
             found.append(f"{name} (robots {', '.join(map(str, robots[:5]))}{', ...' if len(robots) > 5 else ''})")

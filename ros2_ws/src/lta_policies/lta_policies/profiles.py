@@ -31,8 +31,7 @@ from lta_policies import DATA_DIR
 from lta_policies.commands import AUTO, froude_gaits, load_script
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.fig3a import MOVING_GAITS, NOMINAL
-from lta_policies.metrics import (ExternalWork, contact_error, cost_of_transport, mechanical_energy,
-                                  torque_saturation)
+from lta_policies.metrics import TickMetrics, contact_error, torque_saturation
 from lta_core import constants as C
 
 PAPER_DATA = Path(__file__).resolve().parents[4].parent / "shared" / "paper_data"
@@ -135,9 +134,8 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
     keys = ("v_cmd", "v_actual", "cot", "torque_saturation", "external_work", "contact_error", "gait",
             "base_height", "tilt", "foot_height", "base_x", "commanded_gait", "foot_force", "foot_contact")
     out = {k: [] for k in keys}
-    work = ExternalWork(n)
+    tick_metrics = TickMetrics(np.zeros(n))
     fell_at = np.full(n, steps)
-    last_phase = np.zeros(n)
     obs = env.get_observations()
     with torch.inference_mode():
         for k in range(steps):
@@ -148,17 +146,11 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
             fell_at = np.where(fell & (fell_at == steps), k, fell_at)
             step = env.last_step
             truth, sensor, ref, v_cmd = step.truth, step.sensor, step.reference, step.v_cmd
-            kinetic, potential = mechanical_energy(C.TOTAL_MASS, C.TRUNK_INERTIA, truth.base_linear_velocity,
-                                                   truth.base_angular_velocity, truth.base_height)
-            restart = ref.phase[:, 0] < last_phase   # the leading leg's phase wrapped
-            last_phase = ref.phase[:, 0].copy()
+            for name, value in tick_metrics.update(step).items():
+                out[name].append(value)
             out["v_cmd"].append(v_cmd.copy())
             out["v_actual"].append(np.concatenate([truth.base_linear_velocity_body[:, :2],
                                                    truth.base_angular_velocity[:, 2:3]], axis=1))
-            out["cot"].append(cost_of_transport(sensor.tau, sensor.q_dot, v_cmd))
-            out["torque_saturation"].append(torque_saturation(sensor.tau))
-            out["external_work"].append(work.update(kinetic, potential, restart))
-            out["contact_error"].append(contact_error(truth.foot_contact, ref.contact_ref))
             out["gait"].append(ref.gait.copy())
             out["base_height"].append(truth.base_height.copy())
             out["tilt"].append(roll_pitch(truth.base_quaternion))
