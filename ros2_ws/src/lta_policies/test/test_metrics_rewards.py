@@ -211,3 +211,35 @@ def test_metrics_and_rewards_work_over_leading_batch_axes():
         assert stacked.shape == (T, N), name
         for t in range(T):
             np.testing.assert_allclose(stacked[t], term(t), rtol=1e-12, err_msg=name)
+
+
+def test_tick_metrics_of_step_records_sum_w_ext_over_each_gait_cycle():
+    from types import SimpleNamespace
+
+    def record(speed: float, height: float, phase: float, v_cmd: float):
+        truth = SimpleNamespace(base_linear_velocity=np.array([[speed, 0.0, 0.0]]),
+                                base_angular_velocity=np.zeros((1, 3)), base_height=np.array([height]),
+                                foot_contact=np.array([[True, False, False, True]]))
+        sensor = SimpleNamespace(tau=np.full((1, 12), 2.0), q_dot=np.full((1, 12), 1.0))
+        reference = SimpleNamespace(phase=np.full((1, 4), phase), contact_ref=np.array([[True, True, False, True]]))
+        return SimpleNamespace(truth=truth, sensor=sensor, reference=reference, v_cmd=np.array([[v_cmd, 0.0, 0.0]]))
+
+    m, g = C.TOTAL_MASS, C.GRAVITY
+    ticks = metrics.TickMetrics(np.array([0.1]))
+    first = ticks.update(record(1.0, 0.30, 0.2, 0.5))
+    assert first["external_work"][0] == 0.0                      # no energy before the first tick
+    assert first["contact_error"][0] == pytest.approx(0.25)      # one foot of four off its reference
+    assert first["torque_saturation"][0] == pytest.approx(np.mean(2.0 / C.TORQUE_LIMIT))
+    np.testing.assert_allclose(first["cot"], metrics.cost_of_transport(np.full((1, 12), 2.0), np.ones((1, 12)),
+                                                                       np.array([[0.5, 0.0, 0.0]])))
+    # Faster and lower within the cycle: W_ext grows by ΔE_k − ΔE_p.
+    second = ticks.update(record(2.0, 0.28, 0.6, 0.5))
+    step = 0.5 * m * (4.0 - 1.0) - m * g * (0.28 - 0.30)
+    assert second["external_work"][0] == pytest.approx(step)
+    # The leading leg's phase wraps (0.6 -> 0.1): a new cycle starts from this tick's change alone.
+    third = ticks.update(record(2.0, 0.29, 0.1, 0.0))
+    assert third["external_work"][0] == pytest.approx(-m * g * 0.01)
+    assert np.isnan(third["cot"][0])                             # CoT is undefined at a zero command
+    # A reset forgets the energies: the next tick adds nothing.
+    ticks.reset(np.array([0]), np.array([0.05]))
+    assert ticks.update(record(1.0, 0.30, 0.3, 0.5))["external_work"][0] == 0.0
