@@ -221,7 +221,9 @@ def test_tick_metrics_of_step_records_sum_w_ext_over_each_gait_cycle():
                                 base_angular_velocity=np.zeros((1, 3)), base_height=np.array([height]),
                                 foot_contact=np.array([[True, False, False, True]]))
         sensor = SimpleNamespace(tau=np.full((1, 12), 2.0), q_dot=np.full((1, 12), 1.0))
-        reference = SimpleNamespace(phase=np.full((1, 4), phase), contact_ref=np.array([[True, True, False, True]]))
+        # The leading leg (FL) wraps; the others, half a cycle on, would wrap elsewhere.
+        legs = np.array([[phase, (phase + 0.5) % 1.0, (phase + 0.5) % 1.0, phase]])
+        reference = SimpleNamespace(phase=legs, contact_ref=np.array([[True, True, False, True]]))
         return SimpleNamespace(truth=truth, sensor=sensor, reference=reference, v_cmd=np.array([[v_cmd, 0.0, 0.0]]))
 
     m, g = C.TOTAL_MASS, C.GRAVITY
@@ -240,6 +242,17 @@ def test_tick_metrics_of_step_records_sum_w_ext_over_each_gait_cycle():
     third = ticks.update(record(2.0, 0.29, 0.1, 0.0))
     assert third["external_work"][0] == pytest.approx(-m * g * 0.01)
     assert np.isnan(third["cot"][0])                             # CoT is undefined at a zero command
-    # A reset forgets the energies: the next tick adds nothing.
-    ticks.reset(np.array([0]), np.array([0.05]))
-    assert ticks.update(record(1.0, 0.30, 0.3, 0.5))["external_work"][0] == 0.0
+    # A reset forgets the energies of the robots it names only: the next tick adds nothing there.
+    pair = metrics.TickMetrics(np.array([0.1, 0.1]))
+
+    def both(first: tuple, second: tuple):
+        one, two = record(*first), record(*second)
+        return SimpleNamespace(**{k: SimpleNamespace(**{f: np.concatenate([getattr(getattr(one, k), f),
+                                                                             getattr(getattr(two, k), f)])
+                                                        for f in vars(getattr(one, k))})
+                                  for k in ("truth", "sensor", "reference")},
+                               v_cmd=np.concatenate([one.v_cmd, two.v_cmd]))
+    pair.update(both((1.0, 0.30, 0.2, 0.5), (1.0, 0.30, 0.2, 0.5)))
+    pair.reset(np.array([0]), np.array([0.05]))
+    work = pair.update(both((2.0, 0.30, 0.3, 0.5), (2.0, 0.30, 0.3, 0.5)))["external_work"]
+    assert work[0] == 0.0 and work[1] == pytest.approx(0.5 * m * 3.0)
