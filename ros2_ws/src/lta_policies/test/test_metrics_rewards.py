@@ -242,6 +242,9 @@ def test_tick_metrics_of_step_records_sum_w_ext_over_each_gait_cycle():
     third = ticks.update(record(2.0, 0.29, 0.1, 0.0))
     assert third["external_work"][0] == pytest.approx(-m * g * 0.01)
     assert np.isnan(third["cot"][0])                             # CoT is undefined at a zero command
+    # The phase holds (the stand gait's clock): still the same cycle, W_ext sums on.
+    fourth = ticks.update(record(2.0, 0.30, 0.1, 0.0))
+    assert fourth["external_work"][0] == pytest.approx(-m * g * 0.02)
     # A reset forgets the energies of the robots it names only: the next tick adds nothing there.
     pair = metrics.TickMetrics(np.array([0.1, 0.1]))
 
