@@ -79,6 +79,9 @@ _ACTIVATION_ALIASES = {"leaky_relu": "lrelu"}
 EXPORT_FORMAT = "lta_actor/1"
 
 
+ENTROPY_COEF = 0.005   # π_L's PPO entropy bonus (ours; the table above)
+
+
 def ppo_runner_config(
     num_steps_per_env: int,
     obs_groups: dict | None = None,
@@ -95,7 +98,7 @@ def ppo_runner_config(
     min_std: float = 0.2,
     max_std: float = 1e6,
     init_std: float = 1.0,
-    entropy_coef: float = 0.005,
+    entropy_coef: float = ENTROPY_COEF,
     value_loss_coef: float = 1.0,
     max_grad_norm: float = 1.0,
     schedule: str = "fixed",

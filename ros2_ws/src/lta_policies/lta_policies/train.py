@@ -47,7 +47,7 @@ import torch
 from lta_policies.commands import WIDE_COMMANDS, CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
-from lta_policies.ppo_config import export_actor, install_std_floor, ppo_runner_config
+from lta_policies.ppo_config import ENTROPY_COEF, export_actor, install_std_floor, ppo_runner_config
 from lta_policies.warm_start import freeze_actor, is_deployment_file, load_deployed_actor
 
 INIT_STD = 0.5  # ours: q* = 0.8 a + q0, so std 1 would be 0.8 rad of joint noise
@@ -83,7 +83,7 @@ DEFAULT_CRITIC_WARMUP = 50   # iterations; a fresh critic's values are noise bef
 
 def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_interval: int = 50,
                 learning_rate: float = 5e-4, experiment_name: str = "lta_locomotion_bio", precision: str = "fp32",
-                symmetry: bool = False):
+                symmetry: bool = False, entropy_coef: float = ENTROPY_COEF):
     """rsl_rl's OnPolicyRunner for ``env`` with LTA's PPO settings (ppo_config), its std floor, and
     Adam's foreach implementation (the same arithmetic, bit for bit, in fewer kernel calls).
 
@@ -98,7 +98,8 @@ def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_inter
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
     cfg = ppo_runner_config(num_steps_per_env=steps, save_interval=save_interval, experiment_name=experiment_name,
-                            init_std=INIT_STD, learning_rate=learning_rate)
+                            init_std=INIT_STD, learning_rate=learning_rate,
+                            entropy_coef=entropy_coef)
     cfg["algorithm"]["use_mixed_precision"] = precision == "bf16"
     if symmetry:
         from lta_policies.symmetry import augment_with_mirror
@@ -180,6 +181,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--init-from", type=Path, metavar="CKPT_OR_WEIGHTS",
                         help="start a new run from this model_<it>.pt (fine-tune; its iteration count carries "
                              "on) or from deployment weights such as a shipped policy (a fresh critic)")
+    parser.add_argument("--entropy-coef", type=float, default=ENTROPY_COEF,
+                        help="PPO's entropy bonus; lower it when the action std drifts up over a long "
+                             f"fine-tuning (default: {ENTROPY_COEF})")
     parser.add_argument("--critic-warmup", type=int, metavar="K",
                         help="iterations that train the critic alone before the actor moves (default: "
                              f"{DEFAULT_CRITIC_WARMUP} from deployment weights, else 0)")
@@ -265,6 +269,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--learning-rate must be > 0, got {args.learning_rate:g}")
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         parser.error("--device cuda asked for, but torch sees no CUDA device")
+    if not (math.isfinite(args.entropy_coef) and args.entropy_coef >= 0.0):
+        parser.error(f"--entropy-coef must be a finite number >= 0, got {args.entropy_coef}")
     if args.resume and args.init_from:
         parser.error("--resume and --init-from exclude each other")
     if args.init_from and not args.init_from.is_file():
@@ -306,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
                          experiment_name=f"lta_{args.policy}_{args.variant}", precision=args.precision,
-                         symmetry=args.symmetry)
+                         symmetry=args.symmetry, entropy_coef=args.entropy_coef)
     save_with_curricula(runner, env)
     start_iteration = 0
     if checkpoint is not None:
@@ -339,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
         "init_from": str(args.init_from) if args.init_from else None, "recipe": args.recipe,
         "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
+        "entropy_coef": args.entropy_coef,
         "started_at": round(started, 1),
         "end_iteration": None,   # filled in when the session ends; a killed session keeps None
     }

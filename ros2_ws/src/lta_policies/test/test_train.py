@@ -26,6 +26,17 @@ def test_torchrun_world_of_one_trains_as_rank_zero(tmp_path, monkeypatch):
     assert session["world_size"] == 1 and session["samples"] == 64 and session["precision"] == "fp32"
 
 
+def test_entropy_coefficient_reaches_ppo_and_the_provenance(tmp_path, capsys):
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1))
+    assert make_runner(env, steps=8, log_dir=None, device="cpu", entropy_coef=0.001).alg.entropy_coef == 0.001
+    assert train_main([*SMALL, "--iterations", "1", "--entropy-coef", "0.002", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["entropy_coef"] == 0.002
+    with pytest.raises(SystemExit):
+        train_main([*SMALL, "--iterations", "1", "--entropy-coef", "-0.1", "--runs-dir", str(tmp_path)])
+    assert "--entropy-coef must be a finite number >= 0" in capsys.readouterr().err
+
+
 def test_several_processes_need_a_gpu_each(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("WORLD_SIZE", "2")
     with pytest.raises(SystemExit):
