@@ -8,7 +8,9 @@ replays too. Every tick's command and gait go out ahead of time as lta_msgs/Scri
 so a run is reproducible; /cmd_vel carries the current command for tools and recordings.
 The player alone decides whether the script drives (it pauses while another node publishes
 /cmd_vel) and announces it on /lta/command_mode; a reset of the bridge (its clock going back)
-plays the script again from its start.
+plays the script again from its start. With ``end_run`` the player ends the run when the
+script ends (its last entry's time, in simulated time), so a scripted run's length does not
+depend on how fast the machine is.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from lta_policies.commands import load_script, step_at
 from lta_core import constants, topics
 from lta_core.ros import conversions
 from lta_core.inputs import RejectLog, stamp_problem
-from lta_core.ros.node_runtime import NodeConfigError, qos_for, reliable_qos, run_node
+from lta_core.ros.node_runtime import FINISHED_LINE, NodeConfigError, qos_for, reliable_qos, run_node
 from lta_core.ticks import SCRIPT, CommandMode, TickClock
 
 DEMO = Path(__file__).parent / "data" / "demo.yaml"
@@ -39,6 +41,8 @@ class CommandScriptNode(Node):
         super().__init__("lta_command_script", **node_options)
         path = Path(self.declare_parameter("script", str(DEMO)).value)
         control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
+        self.end_run = bool(self.declare_parameter("end_run", False).value)
+        self.finished = False
         if control_rate <= 0:
             raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         self.control_dt = 1.0 / control_rate
@@ -76,6 +80,10 @@ class CommandScriptNode(Node):
         if mode != SCRIPT:
             return
         t = conversions.seconds(msg.clock)
+        if self.end_run and not self.finished and t >= self.steps[-1].t:
+            self.finished = True
+            self.get_logger().info(f"script ended at t = {t:g} s of simulated time")
+            print(FINISHED_LINE, flush=True)
         step = step_at(self.steps, t)
         self.pub_cmd.publish(conversions.twist_msg(step.vx, step.vy, step.wz))
         # The script is known in advance: send each tick's command once, LOOKAHEAD_S ahead, so a

@@ -2,7 +2,7 @@
 
 ROS-free process supervision used by ``lta_bringup.run``: each node is its own process; its
 output lines are prefixed with its name; the run ends on Ctrl-C (or SIGTERM), at the deadline,
-or as soon as any node exits, and then every process is stopped (SIGINT, then SIGTERM, then
+when a node says its work is done (``FINISHED_LINE``), or as soon as any node exits, and then every process is stopped (SIGINT, then SIGTERM, then
 SIGKILL). However often Ctrl-C comes, the stop runs once, to its end.
 
 The contract with a node process (``lta_core.ros.node_runtime.run_nodes`` keeps it): it starts with
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from lta_bringup.node_group import RELEASE
-from lta_core.ros.node_runtime import DISCOVERY_ENV, PARENT_PID_ENV, READY_LINE
+from lta_core.ros.node_runtime import DISCOVERY_ENV, FINISHED_LINE, PARENT_PID_ENV, READY_LINE
 
 STOP_GRACE_S = 10.0
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # Ctrl-C; `kill` and CI time-outs
@@ -78,6 +78,7 @@ class Orchestrator:
         self.width = max(len(n.name) for n in nodes)
         self.stop_requests = 0  # stop signals received (the handler only counts)
         self.stop_requests_answered = 0  # those the log has acknowledged during the stop
+        self.finished_by: str | None = None  # the process that said the run's work is done
 
     def _on_stop_signal(self, signum, frame) -> None:
         self.stop_requests += 1  # no printing here: the signal may land while print_lock is held
@@ -95,6 +96,9 @@ class Orchestrator:
             line = raw.rstrip("\n")
             if line == READY_LINE:
                 node.ready.set()
+                continue
+            if line == FINISHED_LINE:
+                self.finished_by = self.finished_by or node.name
                 continue
             self.log(node.name, line)
 
@@ -151,9 +155,10 @@ class Orchestrator:
             time.sleep(0.05)
 
     def supervise(self, duration_s: float | None) -> None:
-        """Return at the deadline (None: run until Ctrl-C); raise NodeDied if a node exits."""
+        """Return at the deadline (None: run until Ctrl-C) or when a node finished the run;
+        raise NodeDied if a node exits."""
         deadline = None if duration_s is None else time.monotonic() + duration_s
-        while deadline is None or time.monotonic() < deadline:
+        while (deadline is None or time.monotonic() < deadline) and self.finished_by is None:
             self.check_interrupted()
             self.check_alive()
             time.sleep(0.05)
@@ -226,7 +231,10 @@ class Orchestrator:
                 self.supervise(duration_s)
             finally:
                 self.log("run", self.cpu_report(time.monotonic() - started))
-            self.log("run", f"duration of {duration_s:g} s reached; stopping")
+            if self.finished_by is not None:
+                self.log("run", f"{self.finished_by} finished the run; stopping")
+            else:
+                self.log("run", f"duration of {duration_s:g} s reached; stopping")
             return 0
         except Interrupted:
             self.log("run", "interrupted; stopping")

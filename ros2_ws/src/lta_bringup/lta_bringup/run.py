@@ -2,8 +2,8 @@
 
 Starts the nodes of the stack (each in its own process, or some sharing one: --processes),
 waits until each process reports ready, prefixes each log line with its process's name, records
-every topic to MCAP, and stops everything on Ctrl-C, at --duration, or as soon as any process
-dies (then it exits non-zero naming it and the nodes it hosted).
+every topic to MCAP, and stops everything on Ctrl-C, at --duration, at the script's end with
+--until-script-end, or as soon as any process dies (then it exits non-zero naming it and the nodes it hosted).
 """
 
 from __future__ import annotations
@@ -136,6 +136,10 @@ def build_parser() -> argparse.ArgumentParser:
     stack.add_argument("--teleop", action="store_true",
                        help="no command script: drive with `python -m lta_bringup.teleop` from another terminal "
                             "(any /cmd_vel publisher also pauses the script)")
+    stack.add_argument("--until-script-end", action="store_true",
+                       help="stop when the command script ends (its last entry's time, in simulated time), "
+                            "so the run's length does not depend on the machine's speed; --duration, "
+                            "wall-clock, still applies if it comes first")
     stack.add_argument("--selector", default="froude", metavar="NAME",
                        help="gait selector: froude, fixed:<gait> or learned (π_G; default: froude)")
     stack.add_argument("--gait-policy", type=Path, metavar="FILE",
@@ -199,7 +203,8 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
     if name == "estimator":
         return {"control_rate": args.control_rate}
     if name == "bgs":
-        return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names}
+        return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names,
+                **({"max_command": list(args.command_limits)} if args.command_limits else {})}
     if name == "selector":
         return {"selector": args.selector, "control_rate": args.control_rate,
                 "wait_for_command_script": "script" in names,
@@ -209,7 +214,8 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
     if name == "policy":
         return {"control_rate": args.control_rate, **({"policy": str(args.policy)} if args.policy else {})}
     if name == "script":
-        return {"control_rate": args.control_rate, **({"script": str(args.script)} if args.script else {})}
+        return {"control_rate": args.control_rate, "end_run": args.until_script_end,
+                **({"script": str(args.script)} if args.script else {})}
     if name == "recorder":
         return {"path": str(record)}
     raise KeyError(name)
@@ -280,6 +286,28 @@ def check_input_files(args: argparse.Namespace, names: list[str], parser: argpar
         parser.error(str(error))
 
 
+def command_limits(policy: Path, parser: argparse.ArgumentParser) -> tuple[float, float, float] | None:
+    """The /cmd_vel limits for π_L ``policy``: the command range of the recipe its record says it
+    was trained with (issue 16), so the scheduler never asks it for what it has not learnt. None
+    (the scheduler's own limits) when the policy has no record beside it."""
+    from lta_bgs.scheduler import BGSParams
+    from lta_policies.recipes import command_limits as recipe_limits, trained_recipe
+
+    try:
+        found = trained_recipe(policy)
+    except ValueError as error:
+        parser.error(str(error))
+    if found is None:
+        print(f"[run] warning: no training record beside {policy} (a .json or provenance.json); /cmd_vel "
+              f"keeps the scheduler's limits {BGSParams().max_command}", flush=True)
+        return None
+    recipe, record = found
+    limits = recipe_limits(recipe)
+    print(f"[run] /cmd_vel limits |v_x| {limits[0]:g} m/s, |v_y| {limits[1]:g} m/s, |ω_z| {limits[2]:g} rad/s: "
+          f"the commands π_L was trained on ({record.name}, recipe {recipe})", flush=True)
+    return limits
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -294,8 +322,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.viewer and (problem := display_problem()):
         parser.error(problem)
     names = selected_nodes(args, parser)
+    if args.until_script_end and "script" not in names:
+        parser.error("--until-script-end needs the command script (not --teleop, and 'script' in --nodes)")
     check_input_files(args, names, parser)
     record = record_path(args, parser) if "recorder" in names else None
+    args.command_limits = None
+    if "bgs" in names:
+        from lta_policies import SHIPPED_LOCOMOTION_POLICY
+
+        args.command_limits = command_limits(args.policy or SHIPPED_LOCOMOTION_POLICY, parser)
 
     nodes = [NodeProcess(process, process_command(group, args, record, names),
                          stop_last=any(REGISTRY[n].stop_last for n in group), nodes=group)

@@ -5,9 +5,10 @@ from __future__ import annotations
 import io
 import subprocess
 import sys
+import time
 
 from lta_bringup.orchestrator import NodeProcess, Orchestrator
-from lta_core.ros.node_runtime import READY_LINE
+from lta_core.ros.node_runtime import FINISHED_LINE, READY_LINE
 
 
 def python_node(name: str, body: str, **kw) -> NodeProcess:
@@ -51,6 +52,19 @@ def test_duration_ends_the_run_and_stops_nodes_last_ones_last():
     assert log.index("bye first") < log.index("bye last")
 
 
+def test_a_node_that_finished_the_run_ends_it_before_the_deadline():
+    out = io.StringIO()
+    worker = python_node("script", f"time.sleep(0.5)\nprint({FINISHED_LINE!r}, flush=True)\ntime.sleep(60)",
+                         handler=bye("script"))
+    other = python_node("recorder", "time.sleep(60)", handler=bye("recorder"), stop_last=True)
+    started = time.monotonic()
+    code = Orchestrator([worker, other], out=out).run(duration_s=30)
+    log = out.getvalue()
+    assert code == 0 and time.monotonic() - started < 20
+    assert "script finished the run; stopping" in log and FINISHED_LINE not in log
+    assert log.index("bye script") < log.index("bye recorder")
+
+
 def test_a_node_that_never_gets_ready_times_out():
     out = io.StringIO()
     stuck = NodeProcess("stuck", [sys.executable, "-c", "import time; time.sleep(60)"])
@@ -75,6 +89,7 @@ def test_cli_rejects_bad_input_in_one_line_before_starting_anything(tmp_path):
         (["sim", "--duration", "inf"], "must be a finite number"),
         (["sim", "--physics-rate", "nan"], "must be a finite number"),
         (["sim", "--seed", "-1"], "must be an integer in 0 .. 2^63 - 1"),
+        (["sim", "--until-script-end", "--teleop"], "--until-script-end needs the command script"),
     ]:
         result = run_cli(*args)
         assert result.returncode == 2, args
@@ -98,12 +113,39 @@ def test_cli_rejects_a_bad_script_or_policy_file_in_one_line_before_starting_any
         assert result.stdout == ""  # nothing started
 
 
+def test_cmd_vel_limits_come_from_the_policys_training_record(tmp_path, capsys):
+    import json
+    import shutil
+
+    from lta_bringup.run import build_parser, command_limits, node_parameters
+    from lta_policies import SHIPPED_LOCOMOTION_POLICY
+
+    parser = build_parser()
+    policy = tmp_path / "pi.pt"
+    shutil.copy(SHIPPED_LOCOMOTION_POLICY, policy)
+    assert command_limits(policy, parser) is None                  # no record: the scheduler's own
+    assert "no training record beside" in capsys.readouterr().out
+    policy.with_suffix(".json").write_text(json.dumps({"stages": [{"recipe": "robust"}]}))
+    assert command_limits(policy, parser) == (2.5, 0.5, 1.0)
+    assert "|v_y| 0.5 m/s" in capsys.readouterr().out
+    args = parser.parse_args(["sim"])
+    args.command_limits = (1.5, 0.0, 1.0)
+    assert node_parameters("bgs", args, None, ["bgs", "selector"])["max_command"] == [1.5, 0.0, 1.0]
+    args.command_limits = None
+    assert "max_command" not in node_parameters("bgs", args, None, ["bgs"])
+    # A record that cannot be read fails in one line before anything starts.
+    policy.with_suffix(".json").write_text("{broken")
+    result = run_cli("sim", "--no-record", "--policy", str(policy))
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.count("\n") == 1 and "is not a training record" in result.stderr
+
+
 def test_cli_help_explains_every_option():
     result = run_cli("--help")
     assert result.returncode == 0
     for option in ("--duration", "--record", "--no-record", "--log-level", "--nodes", "--terrain",
                    "--seed", "--mode", "--control-rate", "--physics-rate", "--script", "--selector", "--policy",
-                   "--teleop", "--viewer", "--processes"):
+                   "--teleop", "--viewer", "--processes", "--until-script-end"):
         assert option in result.stdout
 
 

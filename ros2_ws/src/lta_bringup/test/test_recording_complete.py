@@ -63,6 +63,18 @@ def run_sim(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=timeout)
 
 
+def test_a_scripted_run_can_end_with_its_script_in_simulated_time(tmp_path):
+    script, path = tmp_path / "short.yaml", tmp_path / "run.mcap"
+    script.write_text("- {t: 0.0, vx: 0.0, gait: auto}\n- {t: 1.0, vx: 0.4}\n- {t: 3.0}\n")
+    result = run_sim("--speed", "0", "--until-script-end", "--script", str(script), "--record", str(path))
+    assert result.returncode == 0, result.stdout[-3000:]
+    assert "script ended at t = 3 s of simulated time" in result.stdout
+    assert "finished the run; stopping" in result.stdout
+    last = max(ticks_by_topic(path)["/clock"]) / 100
+    # It stops at the script's end, give or take the ticks the chain runs while the stop goes round.
+    assert 3.0 <= last < 3.5, last
+
+
 def test_at_speed_0_every_tick_of_every_topic_is_recorded(tmp_path):
     path = tmp_path / "run.mcap"
     result = run_sim("--speed", "0", "--duration", "5", "--record", str(path))

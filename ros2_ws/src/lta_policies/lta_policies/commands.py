@@ -87,6 +87,15 @@ class CommandConfig:
         if not 0.0 < self.initial_reach <= 1.0:
             raise ValueError(f"initial_reach must lie in (0, 1], got {self.initial_reach}")
 
+    def limits(self) -> tuple[float, float, float]:
+        """The largest |v_x|, |v_y| [m/s] and |omega_z| [rad/s] a command drawn from this config can
+        ask for (at full reach): the range a policy trained on it knows."""
+        if self.vx_max_by_gait is None:
+            vx, vy = max(abs(v) for v in self.vx_range), 0.0
+        else:
+            vx, vy = max(self.vx_max_by_gait), (max(self.vy_max_by_gait) if self.lateral_share > 0 else 0.0)
+        return float(vx), float(vy), float(max(abs(w) for w in self.yaw_rate_range))
+
 
 # The command ranges π_L is trained over beyond Table 4 (ours, issue 12): Figure 4's speeds up to
 # 2.5 m/s in run, fast trot and bound, and v_y, which /cmd_vel users expect, up to 0.5 m/s in trot.

@@ -30,6 +30,7 @@ import torch
 from lta_policies import DATA_DIR
 from lta_policies.evaluate import evaluate, format_result
 from lta_policies.ppo_config import export_actor
+from lta_policies.recipes import DEFAULT_RECIPE
 from lta_policies.train import checkpoint_iterations, latest_checkpoint
 from lta_policies.warm_start import is_deployment_file
 
@@ -81,7 +82,7 @@ def lineage(run_dir: Path, end_iteration: int, root_command: str | None) -> list
             "samples": (end_iteration - start + 1) * steps, "wall_time_s": round(wall, 1),
             "seed": config["env"]["seed"], "commit": run_commit(run_dir),
             "command": first.get("command", root_command or "unknown (the run has no provenance.json)"),
-            "recipe": first.get("recipe", "flat"),
+            "recipe": first.get("recipe", DEFAULT_RECIPE),
         })
         init_from = first.get("init_from")
         run_dir = Path(init_from).parent if init_from else None

@@ -44,10 +44,10 @@ from pathlib import Path
 
 import torch
 
-from lta_policies.commands import WIDE_COMMANDS, CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
 from lta_policies.ppo_config import ENTROPY_COEF, export_actor, install_std_floor, ppo_runner_config
+from lta_policies.recipes import DEFAULT_RECIPE, RECIPES
 from lta_policies.warm_start import freeze_actor, is_deployment_file, load_deployed_actor
 
 INIT_STD = 0.5  # ours: q* = 0.8 a + q0, so std 1 would be 0.8 rad of joint noise
@@ -75,9 +75,6 @@ def git_commit() -> str:
 
 
 PRECISIONS = ("fp32", "bf16")
-# Recipe -> (terrain, commands) of the training env.
-RECIPES = {"flat": ("flat", CommandConfig()), "rough": ("curriculum", CommandConfig()),
-           "robust": ("curriculum", WIDE_COMMANDS)}
 DEFAULT_CRITIC_WARMUP = 50   # iterations; a fresh critic's values are noise before that
 
 
@@ -208,7 +205,7 @@ def resumed_recipe(run_dir: Path, asked: str | None, parser: argparse.ArgumentPa
     """The recipe a resumed run continues with: its own; asking for another one is an error."""
     provenance = run_dir / "provenance.json"
     sessions = json.loads(provenance.read_text())["sessions"] if provenance.is_file() else []
-    recipe = sessions[-1].get("recipe", "flat") if sessions else (asked or "flat")
+    recipe = sessions[-1].get("recipe", DEFAULT_RECIPE) if sessions else (asked or DEFAULT_RECIPE)
     if asked is not None and asked != recipe:
         parser.error(f"--resume {run_dir}: that run trains the {recipe!r} recipe, not {asked!r}")
     return recipe
@@ -297,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
         args.recipe = resumed_recipe(run_dir, args.recipe, parser)
     else:
         run_dir = args.runs_dir / time.strftime(f"{args.policy}_{args.variant}_%Y%m%d_%H%M%S")
-    args.recipe = args.recipe or "flat"
+    args.recipe = args.recipe or DEFAULT_RECIPE
     lead = rank == 0  # only rank 0 logs, checkpoints and writes the run's files
     if lead:
         run_dir.mkdir(parents=True, exist_ok=True)

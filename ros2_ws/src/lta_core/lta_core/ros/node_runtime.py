@@ -1,7 +1,8 @@
 """How every LTA node process starts, reports ready and stops.
 
 The orchestrator (``lta_bringup.run``) waits for ``READY_LINE`` on a node's stdout before it
-starts the clock of the run; lta_core.ros holds it because every node shares it.
+starts the clock of the run, and ends the run at ``FINISHED_LINE``; lta_core.ros holds them
+because every node shares them.
 """
 
 from __future__ import annotations
@@ -15,6 +16,9 @@ import time
 from typing import Callable
 
 READY_LINE = "[lta] node ready"
+# A node prints it once the run's work is done (the command script at its end, with its
+# ``end_run`` parameter); the orchestrator then stops the run as it does at --duration.
+FINISHED_LINE = "[lta] run finished"
 # Set by the orchestrator to its PID: its node processes die with it (``die_with_parent``).
 PARENT_PID_ENV = "LTA_ORCHESTRATOR_PID"
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
