@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lta_bgs.gaits import STAND
 from lta_core import constants
 
 UPRIGHT = np.array([0.0, 0.0, 1.0])
@@ -92,7 +93,9 @@ class TickMetrics:
     """The four metrics of each control tick for N robots, from the training env's step record
     (``env.StepRecord``: sensor, truth, reference, v_cmd): CoT (NaN at a zero command), τ_%,
     contact error and W_ext over the running gait cycle, which restarts when the leading leg's
-    phase wraps. ``last_phase`` (N,): that phase before the first tick."""
+    phase wraps, and on every tick of a settled stand: stand has no cycle (its clock holds), so
+    a robot that stopped would otherwise carry its deceleration in W_ext for as long as it stands.
+    ``last_phase`` (N,): that phase before the first tick."""
 
     def __init__(self, last_phase: np.ndarray) -> None:
         self.last_phase = np.array(last_phase, dtype=float)
@@ -108,7 +111,7 @@ class TickMetrics:
         kinetic, potential = mechanical_energy(constants.TOTAL_MASS, constants.TRUNK_INERTIA,
                                                truth.base_linear_velocity, truth.base_angular_velocity,
                                                truth.base_height)
-        restart = ref.phase[:, 0] < self.last_phase
+        restart = (ref.phase[:, 0] < self.last_phase) | ((ref.gait == STAND) & ~ref.in_transition)
         self.last_phase = ref.phase[:, 0].copy()
         with np.errstate(invalid="ignore", divide="ignore"):
             cot = cost_of_transport(sensor.tau, sensor.q_dot, step.v_cmd)

@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
+from lta_bgs.gaits import STAND, TROT
 from lta_policies import metrics, rewards
 from lta_core import constants as C
 
@@ -216,14 +217,15 @@ def test_metrics_and_rewards_work_over_leading_batch_axes():
 def test_tick_metrics_of_step_records_sum_w_ext_over_each_gait_cycle():
     from types import SimpleNamespace
 
-    def record(speed: float, height: float, phase: float, v_cmd: float):
+    def record(speed: float, height: float, phase: float, v_cmd: float, gait: int = TROT, in_transition=False):
         truth = SimpleNamespace(base_linear_velocity=np.array([[speed, 0.0, 0.0]]),
                                 base_angular_velocity=np.zeros((1, 3)), base_height=np.array([height]),
                                 foot_contact=np.array([[True, False, False, True]]))
         sensor = SimpleNamespace(tau=np.full((1, 12), 2.0), q_dot=np.full((1, 12), 1.0))
         # The leading leg (FL) wraps; the others, half a cycle on, would wrap elsewhere.
         legs = np.array([[phase, (phase + 0.5) % 1.0, (phase + 0.5) % 1.0, phase]])
-        reference = SimpleNamespace(phase=legs, contact_ref=np.array([[True, True, False, True]]))
+        reference = SimpleNamespace(phase=legs, contact_ref=np.array([[True, True, False, True]]),
+                                    gait=np.array([gait]), in_transition=np.array([in_transition]))
         return SimpleNamespace(truth=truth, sensor=sensor, reference=reference, v_cmd=np.array([[v_cmd, 0.0, 0.0]]))
 
     m, g = C.TOTAL_MASS, C.GRAVITY
@@ -242,9 +244,17 @@ def test_tick_metrics_of_step_records_sum_w_ext_over_each_gait_cycle():
     third = ticks.update(record(2.0, 0.29, 0.1, 0.0))
     assert third["external_work"][0] == pytest.approx(-m * g * 0.01)
     assert np.isnan(third["cot"][0])                             # CoT is undefined at a zero command
-    # The phase holds (the stand gait's clock): still the same cycle, W_ext sums on.
+    # The phase holds in a walking gait: still the same cycle, W_ext sums on.
     fourth = ticks.update(record(2.0, 0.30, 0.1, 0.0))
     assert fourth["external_work"][0] == pytest.approx(-m * g * 0.02)
+    # Blending into stand: the cycle still runs.
+    fifth = ticks.update(record(1.0, 0.30, 0.1, 0.0, gait=STAND, in_transition=True))
+    assert fifth["external_work"][0] == pytest.approx(-m * g * 0.02 - 0.5 * m * 3.0)
+    # A settled stand has no cycle (its clock holds): each tick is its own, W_ext its change alone.
+    sixth = ticks.update(record(0.0, 0.31, 0.1, 0.0, gait=STAND))
+    assert sixth["external_work"][0] == pytest.approx(-0.5 * m * 1.0 - m * g * 0.01)
+    seventh = ticks.update(record(0.0, 0.31, 0.1, 0.0, gait=STAND))
+    assert seventh["external_work"][0] == pytest.approx(0.0)
     # A reset forgets the energies of the robots it names only: the next tick adds nothing there.
     pair = metrics.TickMetrics(np.array([0.1, 0.1]))
 
