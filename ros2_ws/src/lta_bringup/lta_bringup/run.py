@@ -279,9 +279,13 @@ def check_input_files(args: argparse.Namespace, names: list[str], parser: argpar
 
             load_policy(args.policy, DEFAULT_VARIANT)
         if args.selector == "learned" and "selector" in names:
-            from lta_policies.policy_file import DEFAULT_GAIT_POLICY, load_gait_policy_file
+            from lta_policies import SHIPPED_LOCOMOTION_POLICY
+            from lta_policies.policy_file import DEFAULT_GAIT_POLICY, load_gait_policy_file, partner_mismatch
 
-            load_gait_policy_file(args.gait_policy or DEFAULT_GAIT_POLICY)
+            gait_policy = args.gait_policy or DEFAULT_GAIT_POLICY
+            load_gait_policy_file(gait_policy)
+            if problem := partner_mismatch(gait_policy, args.policy or SHIPPED_LOCOMOTION_POLICY):
+                print(f"[run] warning: {problem}", flush=True)
     except ValueError as error:
         parser.error(str(error))
 

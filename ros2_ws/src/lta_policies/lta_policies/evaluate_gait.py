@@ -326,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """``argv``: the options after ``gait`` (default: the command line's)."""
     from lta_policies.policy_file import load_policy
-    from lta_policies.train_gait import file_sha256
+    from lta_policies.policy_file import file_sha256
 
     parser = build_parser()
     args = parser.parse_args(sys.argv[2:] if argv is None else argv)

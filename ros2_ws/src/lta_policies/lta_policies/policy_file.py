@@ -3,6 +3,8 @@ checks before start-up load it the same way, so a bad file fails with one line i
 
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
 
 from lta_policies.observation import VARIANTS, observation_dim
@@ -38,12 +40,31 @@ TRAIN_GAIT_HINT = ("train one with `python -m lta_policies.train gait --variant 
                    "`python -m lta_policies.ship RUN_DIR`")
 
 
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def partner_mismatch(gait_policy: Path, locomotion_policy: Path) -> str | None:
+    """Why π_G ``gait_policy`` may not suit π_L ``locomotion_policy``: its record (``ship``'s
+    .json) names the π_L it was trained with, by sha256, and that is another file. None when
+    they match or the π_G has no record to tell."""
+    sidecar = gait_policy.with_suffix(".json")
+    try:
+        trained_with = json.loads(sidecar.read_text()).get("locomotion_policy", {})
+    except (OSError, ValueError, AttributeError):
+        return None   # load_gait_policy_file reports a damaged record
+    sha = trained_with.get("sha256") if isinstance(trained_with, dict) else None
+    if not sha or sha == file_sha256(locomotion_policy):
+        return None
+    return (f"π_G {gait_policy.name} was trained with another π_L ({trained_with.get('file', '?')}, sha256 "
+            f"{sha[:12]}) than {locomotion_policy.name} (sha256 {file_sha256(locomotion_policy)[:12]}): "
+            "its gait choices may not suit this π_L")
+
+
 def load_gait_policy_file(path: Path) -> tuple[object, int]:
     """The deployed π_G of ``path`` and the control ticks per π_G step it was trained at (its
     ``ship`` .json's settings.policy_ratio; 1 without a .json); ValueError in one line when it
     cannot serve. The gait selector node and ``lta_bringup.run``'s check before start-up both use it."""
-    import json
-
     from lta_policies.gait_observation import load_gait_policy
 
     if not path.is_file() and path == DEFAULT_GAIT_POLICY:

@@ -178,7 +178,7 @@ def ship_gait(args: argparse.Namespace, config: dict, checkpoint: Path) -> int:
     from lta_policies.gait_env import GaitCommandConfig, GaitEnvConfig, evaluate_gait_policy
     from lta_policies.gait_observation import GAIT_OBS_DIM, load_gait_policy
     from lta_policies.gait_rewards import GaitRewardConfig
-    from lta_policies.train_gait import file_sha256
+    from lta_policies.policy_file import file_sha256
 
     settings = config["settings"]
     name = args.name or f"pi_G_{settings['variant']}"

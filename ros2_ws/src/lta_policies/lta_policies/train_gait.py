@@ -21,7 +21,6 @@ newest checkpoint with the run's own env settings. Ship with ``python -m lta_pol
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import sys
@@ -35,6 +34,7 @@ from lta_policies import SHIPPED_LOCOMOTION_POLICY
 from lta_policies.gait_distribution import CLASS_NAME
 from lta_policies.gait_env import MIXED_TERRAIN, GaitCommandConfig, GaitEnv, GaitEnvConfig
 from lta_policies.gait_rewards import VARIANTS, GaitRewardConfig
+from lta_policies.policy_file import file_sha256
 from lta_policies.ppo_config import export_actor, ppo_runner_config
 from lta_policies.train import (git_commit, latest_checkpoint, learn_until_stopped, session_totals,
                                 stop_on_non_finite_loss, stop_on_sigterm, write_session)
@@ -66,10 +66,6 @@ def make_gait_runner(env: GaitEnv, *, steps: int, log_dir: str | None, device: s
 def export_gait_actor(runner, path: Path) -> None:
     """The deployment weights: the actor MLP (o_G -> logits) and its normaliser, π_L's format."""
     export_actor(runner.alg.save(), path, activation="leaky_relu", obs_groups=["policy"])
-
-
-def file_sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def build_parser() -> argparse.ArgumentParser:

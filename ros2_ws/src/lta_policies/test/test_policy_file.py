@@ -50,3 +50,23 @@ def test_a_bad_policy_file_fails_in_one_line_naming_it(tmp_path, make, needle):
 def test_an_unknown_variant_is_refused():
     with pytest.raises(ValueError, match="unknown variant 'fast'"):
         load_policy(SHIPPED_LOCOMOTION_POLICY, "fast")
+
+
+def test_a_pi_G_trained_with_another_pi_L_is_named_and_one_without_a_record_is_not(tmp_path):
+    import json
+    import shutil
+
+    from lta_policies.policy_file import file_sha256, partner_mismatch
+
+    gait, loco = tmp_path / "pi_G_uni.pt", tmp_path / "pi_L.pt"
+    gait.write_bytes(b"weights are not read here")
+    shutil.copy(SHIPPED_LOCOMOTION_POLICY, loco)
+    assert partner_mismatch(gait, loco) is None                      # no record beside π_G
+    record = gait.with_suffix(".json")
+    record.write_text(json.dumps({"locomotion_policy": {"file": "pi_L.pt", "sha256": file_sha256(loco)}}))
+    assert partner_mismatch(gait, loco) is None                      # trained with this very π_L
+    record.write_text(json.dumps({"locomotion_policy": {"file": "pi_L_old.pt", "sha256": "ab" * 32}}))
+    problem = partner_mismatch(gait, loco)
+    assert "pi_L_old.pt, sha256 abababababab" in problem and "than pi_L.pt" in problem and "\n" not in problem
+    record.write_text("{damaged")                                    # load_gait_policy_file says so
+    assert partner_mismatch(gait, loco) is None
