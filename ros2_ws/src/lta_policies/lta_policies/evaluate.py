@@ -1,13 +1,19 @@
 """Evaluate a trained π_L, or π_G, in the training env (batched, estimator in the loop, no ROS).
 
     python -m lta_policies.evaluate locomotion --policy PATH
-        [--protocol fig3a|gaits|fig4|sideways|stops|fig3c] [--variant bio] [--out DIR] [--seed S] [--threads N]
+        [--protocol fig3a|fig3b|gaits|fig4|sideways|stops|fig3c] [--variant bio] [--out DIR] [--seed S]
+        [--threads N] [--terrains T1,T2]
     python -m lta_policies.evaluate gait --protocol fig4|fig5 [--policy [NAME=]PI_G.pt ...] ...
         (π_G: the paper's Figures 4 and 5, lta_policies.evaluate_gait; its options:
         ``python -m lta_policies.evaluate gait --help``)
 
 ``fig3a`` (default): the paper's Figure 3a study (lta_policies.fig3a): a CSV with the authors'
 columns and a markdown table side by side with the paper's numbers, plus a per-gait table.
+
+``fig3b``: the paper's Figure 3b study (lta_policies.fig3b): a sinusoidal v_x and ω_z (ours:
+the authors' data is lost) while the commanded gait switches every 2 s through the moving gaits,
+5 robots on flat (h0) and on h3: falls, cmd_err and contact error per terrain (markdown, JSON),
+the per-tick series (CSV) and their plot, transitions shaded, falls marked.
 
 ``gaits``: each robot holds one gait for the whole run under Table 4 commands (the stand gait
 with a zero command). Per gait it prints: contact-schedule match (actual contacts vs the BGS reference, %),
@@ -32,7 +38,9 @@ import numpy as np
 import torch
 
 from lta_bgs.gaits import NAMES, NUM_GAITS
+from lta_policies import fig3b
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
+from lta_policies.fig3a import TERRAINS as FIG3A_TERRAINS
 from lta_policies.observation import VARIANTS
 from lta_policies.metrics import contact_error, velocity_error
 from lta_policies.ppo_config import export_actor, load_actor
@@ -120,8 +128,9 @@ def format_result(result: dict) -> str:
     return "\n".join(lines)
 
 
-def run_profile(args) -> int:
-    """The replayed command profiles: print the table, write it and its JSON to --out."""
+def run_profile(args, terrains: tuple[str, ...]) -> int:
+    """The replayed command profiles: print the table, write it and its JSON to --out.
+    ``terrains``: fig3b's (the other profiles have their own)."""
     from lta_policies import profiles
 
     actor = actor_from_file(args.policy)
@@ -130,6 +139,9 @@ def run_profile(args) -> int:
     if args.protocol == "fig4":
         result = profiles.fig4(actor, args.variant, args.seed, args.threads, paper_data=args.paper_data)
         text = profiles.format_fig4(result)
+    elif args.protocol == "fig3b":
+        result = fig3b.run(actor, args.variant, args.seed, args.threads, args.out, name, terrains)
+        text = fig3b.format_table(result) + f"\nplot: {args.out / name}.png, series: {args.out / name}.csv\n"
     elif args.protocol == "fig3c":
         png = args.out / f"{name}.png"
         result = profiles.fig3c(actor, args.variant, args.seed, args.threads, png, paper_data=args.paper_data)
@@ -159,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="which policy: locomotion = π_L; gait = π_G (its own options: evaluate gait --help)")
     parser.add_argument("--policy", type=Path, required=True,
                         help="deployment weights (e.g. lta_policies/data/pi_L_bio.pt) or a model_<it>.pt checkpoint")
-    parser.add_argument("--protocol", choices=["fig3a", "gaits", "fig4", "sideways", "stops", "fig3c"],
+    parser.add_argument("--protocol", choices=["fig3a", "fig3b", "gaits", "fig4", "sideways", "stops", "fig3c"],
                         default="fig3a", help="default: fig3a")
     parser.add_argument("--out", type=Path, default=Path("runs/eval"),
                         help="where the tables (CSV, markdown, JSON) and plots go (default: runs/eval)")
@@ -171,26 +183,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=123, help="seed of commands and noise (default: 123)")
     parser.add_argument("--threads", type=int, default=2, help="MuJoCo threads (default: 2)")
     parser.add_argument("--json", type=Path, help="gaits: also write the figures to this JSON file")
-    parser.add_argument("--terrains", default="flat,h1,h2,h3",
-                        help="fig3a: the terrains to run, comma-separated (default: flat,h1,h2,h3)")
+    parser.add_argument("--terrains", help="fig3a, fig3b: the terrains to run, comma-separated (default: "
+                        f"fig3a {','.join(FIG3A_TERRAINS)}, fig3b {','.join(fig3b.TERRAINS)})")
     args = parser.parse_args(argv)
     if args.policy_kind == "gait":
         parser.error("π_G's options follow the word gait: python -m lta_policies.evaluate gait [options]")
     if not args.policy.is_file():
         parser.error(f"no such file: {args.policy}")
+    default_terrains = fig3b.TERRAINS if args.protocol == "fig3b" else FIG3A_TERRAINS
+    names = (default_terrains if args.terrains is None
+             else tuple(t.strip() for t in args.terrains.split(",") if t.strip()))
+    unknown = [t for t in names if t not in FIG3A_TERRAINS]
+    if unknown or not names:
+        parser.error(f"--terrains: unknown {', '.join(unknown) or '(none given)'}; valid: {', '.join(FIG3A_TERRAINS)}")
     if args.protocol == "fig3a":
-        from lta_policies.fig3a import TERRAINS, run_protocol
+        from lta_policies.fig3a import run_protocol
 
-        names = [t.strip() for t in args.terrains.split(",") if t.strip()]
-        unknown = [t for t in names if t not in TERRAINS]
-        if unknown or not names:
-            parser.error(f"--terrains: unknown {', '.join(unknown) or '(none given)'}; valid: {', '.join(TERRAINS)}")
-        terrains = tuple(TERRAINS.index(t) for t in names)
+        terrains = tuple(FIG3A_TERRAINS.index(t) for t in names)
         print(run_protocol(actor_from_file(args.policy), args.variant, args.out, args.seed, args.threads, terrains)[0])
         print(f"[evaluate] wrote {args.out}/fig3a_{args.variant}.csv and .md")
         return 0
-    if args.protocol in ("fig4", "sideways", "stops", "fig3c"):
-        return run_profile(args)
+    if args.protocol in ("fig3b", "fig4", "sideways", "stops", "fig3c"):
+        return run_profile(args, names)
     result = evaluate(args.policy, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)
     print(format_result(result))
     if args.json:

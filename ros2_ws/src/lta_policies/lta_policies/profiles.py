@@ -61,17 +61,24 @@ def read_columns(path: Path) -> dict[str, np.ndarray]:
 
 class ReplayCommands:
     """Robot i follows the command series ``v_cmd[i]`` (T, 3) sampled at ``times`` (T,), held
-    between samples; its gait is ``modes[i]``, a gait id held or AUTO for the froude rule."""
+    between samples; its gait is ``modes[i]``, a gait id held or AUTO for the froude rule, or,
+    with ``modes`` (N, T), ``modes[i]`` is a series of those, sampled and held as the command is."""
 
     def __init__(self, times: np.ndarray, v_cmd: np.ndarray, modes: np.ndarray) -> None:
-        self.times = np.asarray(times, dtype=float)
+        # Rounded as the env's clock is in sample_index: a sample at 0.07000000000000001 s must
+        # start on the tick at 0.07 s, not one tick late.
+        self.times = np.round(np.asarray(times, dtype=float), 6)
         self.series = np.asarray(v_cmd, dtype=float)
         self.modes = np.asarray(modes)
         if self.series.shape != (len(self.modes), len(self.times), 3):
             raise ValueError(f"v_cmd must be (robots, samples, 3) = ({len(self.modes)}, {len(self.times)}, 3), "
                              f"got {self.series.shape}")
+        if self.modes.ndim == 2 and self.modes.shape[1] != len(self.times):
+            raise ValueError(f"modes must be (robots,) or (robots, samples) = ({len(self.modes)}, {len(self.times)}), "
+                             f"got {self.modes.shape}")
         self.v_cmd = self.series[:, 0].copy()
-        self.gait = np.where(self.modes == AUTO, STAND, self.modes)
+        first = self.modes_at(np.zeros(len(self.modes), dtype=int))
+        self.gait = np.where(first == AUTO, STAND, first)
 
     def reset(self, ids: np.ndarray) -> None:
         """Replays run on the robot's clock: nothing to reset."""
@@ -80,10 +87,15 @@ class ReplayCommands:
         """(N,) the sample each robot's command is at, for its time t (N,)."""
         return np.clip(np.searchsorted(self.times, np.round(t, 6), side="right") - 1, 0, len(self.times) - 1)
 
+    def modes_at(self, k: np.ndarray) -> np.ndarray:
+        """(N,) each robot's mode at its sample k (N,)."""
+        return self.modes if self.modes.ndim == 1 else self.modes[np.arange(len(k)), k]
+
     def update(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         k = self.sample_index(t)
         self.v_cmd = self.series[np.arange(len(k)), k]
-        self.gait = np.where(self.modes == AUTO, froude_gaits(self.v_cmd), self.modes)
+        modes = self.modes_at(k)
+        self.gait = np.where(modes == AUTO, froude_gaits(self.v_cmd), modes)
         return self.v_cmd, self.gait
 
 
@@ -100,6 +112,7 @@ class Replay:
     contact_error: np.ndarray
     gait: np.ndarray              # (N, T) the scheduler's gait
     commanded_gait: np.ndarray    # (N, T) the gait asked of the scheduler (held, the rule's or π_G's)
+    in_transition: np.ndarray     # (N, T) bool, the scheduler blends two gaits (κ)
     base_height: np.ndarray
     tilt: np.ndarray              # (N, T, 2) roll, pitch [rad]
     foot_height: np.ndarray       # (N, T, 4) above the ground under each foot [m]
@@ -132,7 +145,8 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
                                             randomization=NOMINAL), commands=commands)
     steps = int(round(seconds / env.dt))
     keys = ("v_cmd", "v_actual", "cot", "torque_saturation", "external_work", "contact_error", "gait",
-            "base_height", "tilt", "foot_height", "base_x", "commanded_gait", "foot_force", "foot_contact")
+            "base_height", "tilt", "foot_height", "base_x", "commanded_gait", "in_transition", "foot_force",
+            "foot_contact")
     out = {k: [] for k in keys}
     tick_metrics = TickMetrics(np.zeros(n))
     fell_at = np.full(n, steps)
@@ -157,6 +171,7 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
             out["foot_height"].append(truth.foot_position[..., 2] - truth.foot_ground_height - C.FOOT_RADIUS)
             out["base_x"].append(truth.base_position[:, 0].copy())
             out["commanded_gait"].append(np.array(step.gait))
+            out["in_transition"].append(ref.in_transition.copy())
             out["foot_force"].append(sensor.foot_force.copy())
             out["foot_contact"].append(truth.foot_contact.copy())
     env.close()
