@@ -16,11 +16,15 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lta_bringup.orchestrator import REFUSED, STOP_SIGNALS, NodeProcess, Orchestrator
 from lta_core import constants
 from lta_core.ros.node_runtime import display_problem
 from lta_sim.terrain import TERRAINS
+
+if TYPE_CHECKING:
+    from lta_policies.policy_file import PolicyVariant
 
 LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
 MODES = ("lockstep", "realtime")
@@ -146,7 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="π_G deployment weights for --selector learned "
                             "(default: the shipped lta_policies/data/pi_G_uni.pt)")
     stack.add_argument("--policy", type=Path, metavar="FILE",
-                       help="π_L deployment weights (default: the shipped lta_policies/data/pi_L_bio.pt)")
+                       help="π_L deployment weights, run as the variant (bio, no_beta, no_se) the file or its "
+                            "records name (default: the shipped lta_policies/data/pi_L_bio.pt)")
     sim = parser.add_argument_group("simulation")
     sim.add_argument("--terrain", choices=TERRAINS, default="flat", help="terrain to spawn on (default: flat)")
     sim.add_argument("--seed", type=seed, default=0, help="seed of terrain and initial state (default: 0)")
@@ -201,7 +206,8 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
             "wait_for_recorder": "recorder" in names,
         }
     if name == "estimator":
-        return {"control_rate": args.control_rate}
+        # The no_se π_L was trained on simulator truth, not the estimate: the estimator passes truth on.
+        return {"control_rate": args.control_rate, **({"source": "truth"} if args.variant == "no_se" else {})}
     if name == "bgs":
         return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names,
                 **({"max_command": list(args.command_limits)} if args.command_limits else {})}
@@ -212,7 +218,8 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
                 "wait_for_gait_reference": args.mode == "lockstep" and "bgs" in names,
                 **({"gait_policy": str(args.gait_policy)} if args.gait_policy else {})}
     if name == "policy":
-        return {"control_rate": args.control_rate, **({"policy": str(args.policy)} if args.policy else {})}
+        return {"control_rate": args.control_rate, **({"policy": str(args.policy)} if args.policy else {}),
+                **({"variant": args.variant} if args.variant else {})}
     if name == "script":
         return {"control_rate": args.control_rate, "end_run": args.until_script_end,
                 **({"script": str(args.script)} if args.script else {})}
@@ -265,19 +272,23 @@ def other_stack_problem() -> str | None:
     return None
 
 
-def check_input_files(args: argparse.Namespace, names: list[str], parser: argparse.ArgumentParser) -> None:
+def check_input_files(args: argparse.Namespace, names: list[str],
+                      parser: argparse.ArgumentParser) -> PolicyVariant | None:
     """Load the given script and policies as their nodes will, so a bad file fails here, in one
     line, before any node starts (the default files are checked by the tests; the default π_G
-    too, since none may be shipped yet)."""
+    too, since none may be shipped yet). Returns the π_L variant of --policy, read from its records
+    (``policy_file.PolicyVariant``; None without --policy: the node's default, the shipped bio)."""
+    variant = None
     try:
         if args.script is not None and "script" in names:
             from lta_policies.commands import load_script
 
             load_script(args.script)
         if args.policy is not None and "policy" in names:
-            from lta_policies.policy_file import DEFAULT_VARIANT, load_policy
+            from lta_policies.policy_file import load_policy, policy_variant
 
-            load_policy(args.policy, DEFAULT_VARIANT)
+            variant = policy_variant(args.policy)
+            load_policy(args.policy, variant.variant)
         if args.selector == "learned" and "selector" in names:
             from lta_policies import SHIPPED_LOCOMOTION_POLICY
             from lta_policies.policy_file import DEFAULT_GAIT_POLICY, load_gait_policy_file, partner_mismatch
@@ -288,6 +299,7 @@ def check_input_files(args: argparse.Namespace, names: list[str], parser: argpar
                 print(f"[run] warning: {problem}", flush=True)
     except ValueError as error:
         parser.error(str(error))
+    return variant
 
 
 def command_limits(policy: Path, parser: argparse.ArgumentParser) -> tuple[float, float, float] | None:
@@ -328,7 +340,11 @@ def main(argv: list[str] | None = None) -> int:
     names = selected_nodes(args, parser)
     if args.until_script_end and "script" not in names:
         parser.error("--until-script-end needs the command script (not --teleop, and 'script' in --nodes)")
-    check_input_files(args, names, parser)
+    variant = check_input_files(args, names, parser)
+    args.variant = variant.variant if variant else None
+    if variant is not None:
+        print(f"[run] {'warning: ' if variant.assumed else ''}π_L variant {variant.variant} ({variant.source})",
+              flush=True)
     record = record_path(args, parser) if "recorder" in names else None
     args.command_limits = None
     if "bgs" in names:

@@ -87,6 +87,20 @@ class EstimatedState:
         return np.concatenate([part.reshape(len(self.valid), -1) for part in parts], axis=1)
 
 
+def truth_state(sensor: SensorData, orientation: np.ndarray, omega_body: np.ndarray, v_body: np.ndarray,
+                base_height: np.ndarray, contact: np.ndarray) -> EstimatedState:
+    """s from simulator truth for the ``no_se`` ablation (π_L without the estimator), in one place
+    for the training env and the estimator node's ``source:=truth``: the joints as sensed, the
+    base's attitude (w, x, y, z, world <- body), body rates and velocity, height and contacts as
+    the simulator has them; gravity in the body frame as the simulator backend derives it."""
+    orientation = np.asarray(orientation, dtype=float)
+    return EstimatedState(
+        gravity_body=quat_to_matrix(orientation)[:, 2, :], q=sensor.q, omega_body=omega_body,
+        q_dot=sensor.q_dot, v_body=v_body, base_height=base_height, tau=sensor.tau,
+        contact=np.asarray(contact, dtype=bool), orientation=orientation, valid=np.ones(len(orientation), dtype=bool),
+    )
+
+
 @dataclass(frozen=True)
 class EstimatorDiagnostics:
     """Robots an update reset on its own, and why: for the node to log."""

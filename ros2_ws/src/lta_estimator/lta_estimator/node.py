@@ -1,17 +1,20 @@
 """The estimator node: SensorState (sigma) in, RobotState (s) out, one per sensor sample.
 
 With ``use_contact_prior`` it also hears the gait scheduler's GaitReference and passes its
-reference contacts to the core as a prior for the contact detector.
+reference contacts to the core as a prior for the contact detector. With ``source:=truth`` (the
+``no_se`` ablation, simulation only) it estimates nothing: each tick's RobotState is the
+simulator's truth (``estimator.truth_state``), built from the bridge's SimGroundTruth and SensorState of that
+tick, on the same ticks and stamps.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from geometry_msgs.msg import Quaternion
-from lta_msgs.msg import GaitReference, RobotState, SensorState
+from lta_msgs.msg import GaitReference, RobotState, SensorState, SimGroundTruth
 from rclpy.node import Node
 
-from lta_estimator.estimator import EstimatedState, StateEstimator
+from lta_estimator.estimator import EstimatedState, StateEstimator, truth_state
 from lta_core import constants, topics
 from lta_core.ros import conversions
 from lta_core.inputs import Problem, RejectLog, stamp_problem
@@ -19,6 +22,7 @@ from lta_core.ros.node_runtime import NodeConfigError, reliable_qos, run_node
 from lta_core.ros.tick_node import TickInputs
 
 RELIABLE = reliable_qos()
+ESTIMATOR, TRUTH = "estimator", "truth"   # the ``source`` of s
 
 
 def robot_state_msg(state, stamp) -> RobotState:
@@ -51,24 +55,43 @@ def estimated_state(msg: RobotState) -> EstimatedState:
     )
 
 
+def truth_state_of(sensor: SensorState, truth: SimGroundTruth) -> EstimatedState:
+    """``estimator.truth_state`` (the ``no_se`` ablation) from the bridge's messages of one tick."""
+    o, w, v = truth.base_pose.orientation, truth.base_twist.angular, truth.base_linear_velocity_body
+    return truth_state(conversions.sensor_data(sensor), np.array([[o.w, o.x, o.y, o.z]]),
+                       np.array([[w.x, w.y, w.z]]), np.array([[v.x, v.y, v.z]]), np.array([truth.base_height]),
+                       np.array([truth.foot_contact], dtype=bool))
+
+
 class EstimatorNode(Node):
     def __init__(self, **node_options) -> None:
         super().__init__("lta_estimator", **node_options)
         control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
         self.use_prior = bool(self.declare_parameter("use_contact_prior", False).value)
+        self.source = self.declare_parameter("source", ESTIMATOR).value
         if control_rate <= 0:
             raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
+        if self.source not in (ESTIMATOR, TRUTH):
+            raise NodeConfigError(f"source must be {ESTIMATOR} or {TRUTH}, got {self.source!r}")
         self.core = StateEstimator(1, dt=1.0 / control_rate)
         self.prior: np.ndarray | None = None
         self.was_valid = False
         self.reject = RejectLog(self.get_logger().warning)
 
         self.pub = self.create_publisher(RobotState, topics.ROBOT_STATE, RELIABLE)
-        self.ticks = TickInputs(self, self.reject, 1.0 / control_rate, ("sensor",),
-                                on_episode=self.new_episode)
-        self.create_subscription(SensorState, topics.SENSOR_STATE, self.on_sensor, RELIABLE)
-        if self.use_prior:
-            self.create_subscription(GaitReference, topics.GAIT_REFERENCE, self.on_reference, RELIABLE)
+        if self.source == TRUTH:
+            # A re-offered tick is answered again on its SensorState, which the bridge sends last.
+            self.ticks = TickInputs(self, self.reject, 1.0 / control_rate, ("truth", "sensor"), replay_on="sensor")
+            self.create_subscription(SensorState, topics.SENSOR_STATE, self.on_truth_sensor, RELIABLE)
+            self.create_subscription(SimGroundTruth, topics.GROUND_TRUTH, self.on_truth, RELIABLE)
+            self.get_logger().info(f"source truth: RobotState is the simulator's {topics.GROUND_TRUTH}, "
+                                   "not an estimate (the no_se ablation)")
+        else:
+            self.ticks = TickInputs(self, self.reject, 1.0 / control_rate, ("sensor",),
+                                    on_episode=self.new_episode)
+            self.create_subscription(SensorState, topics.SENSOR_STATE, self.on_sensor, RELIABLE)
+            if self.use_prior:
+                self.create_subscription(GaitReference, topics.GAIT_REFERENCE, self.on_reference, RELIABLE)
 
     def new_episode(self) -> None:
         """The bridge was reset: the robot re-spawned, so the filters start over."""
@@ -98,6 +121,18 @@ class EstimatorNode(Node):
             self.get_logger().info("estimate valid" if valid else "estimate invalid while the filter converges")
             self.was_valid = valid
         self.ticks.answer(robot_state_msg(state, msg.header.stamp))
+
+    # --- source:=truth ---------------------------------------------------------------------------
+    def on_truth_sensor(self, msg: SensorState) -> None:
+        self.answer_from_truth(self.ticks.receive(topics.SENSOR_STATE, "sensor", msg))
+
+    def on_truth(self, msg: SimGroundTruth) -> None:
+        self.answer_from_truth(self.ticks.receive(topics.GROUND_TRUTH, "truth", msg))
+
+    def answer_from_truth(self, tick: dict | None) -> None:
+        if tick is not None:
+            sensor = tick["sensor"]
+            self.ticks.answer(robot_state_msg(truth_state_of(sensor, tick["truth"]), sensor.header.stamp))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -22,7 +22,7 @@ import torch
 from tensordict import TensorDict
 
 from lta_bgs.scheduler import GaitOutput, GaitScheduler
-from lta_estimator.estimator import EstimatedState, StateEstimator
+from lta_estimator.estimator import EstimatedState, StateEstimator, truth_state
 from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
 from lta_policies.commands import CommandConfig, RandomCommands, ScriptedCommands, Step
@@ -104,15 +104,10 @@ def feet_in_yaw_frame(truth: GroundTruth) -> np.ndarray:
     return np.stack([x, y, foot_clearance(truth)], axis=-1)
 
 
-def truth_state(sensor: SensorData, truth: GroundTruth) -> EstimatedState:
+def truth_state_of(sensor: SensorData, truth: GroundTruth) -> EstimatedState:
     """s from simulator truth, for the ``no_se`` ablation (π_L without the estimator)."""
-    n = len(truth.base_height)
-    return EstimatedState(
-        gravity_body=truth.gravity_body, q=sensor.q, omega_body=truth.base_angular_velocity,
-        q_dot=sensor.q_dot, v_body=truth.base_linear_velocity_body, base_height=truth.base_height,
-        tau=sensor.tau, contact=truth.foot_contact, orientation=truth.base_quaternion,
-        valid=np.ones(n, dtype=bool),
-    )
+    return truth_state(sensor, truth.base_quaternion, truth.base_angular_velocity, truth.base_linear_velocity_body,
+                       truth.base_height, truth.foot_contact)
 
 
 @dataclass(frozen=True)
@@ -315,7 +310,7 @@ class LocomotionEnv:
 
     def _estimate(self, active: np.ndarray | None = None) -> EstimatedState:
         if self.cfg.variant == "no_se":
-            return truth_state(self.sensor, self.truth)
+            return truth_state_of(self.sensor, self.truth)
         noisy = add_sensor_noise(self.sensor, self.rng, scale=self.cfg.randomization.sensor_noise_scale)
         state, _ = self.estimator.update(noisy, active=active)
         return state

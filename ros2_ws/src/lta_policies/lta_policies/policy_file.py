@@ -1,17 +1,26 @@
 """A π_L deployment file, loaded and checked: the locomotion node and ``lta_bringup.run``'s
-checks before start-up load it the same way, so a bad file fails with one line in both."""
+checks before start-up load it the same way, so a bad file fails with one line in both; and the
+variant it was trained as (``policy_variant``), which ``run`` gives the nodes."""
 
 from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
+import torch
+
 from lta_policies.observation import VARIANTS, observation_dim
-from lta_policies.ppo_config import load_actor
+from lta_policies.ppo_config import EXPORT_FORMAT, load_actor
 from lta_core import constants
 
 DEFAULT_VARIANT = "bio"  # the paper's π_L; the node's ``variant`` parameter chooses another
+
+
+def not_a_deployment_file(path: Path, error: Exception) -> ValueError:
+    first_line = (str(error).strip().splitlines() or [""])[0]
+    return ValueError(f"{path} is not a π_L deployment file ({type(error).__name__}: {first_line})")
 
 
 def load_policy(path: Path, variant: str):
@@ -25,13 +34,84 @@ def load_policy(path: Path, variant: str):
     # A damaged file fails anywhere in torch.load or load_state_dict, with any of a dozen
     # exception types (zip, pickle, missing keys, shapes): all mean "not a deployment file".
     except Exception as error:  # noqa: BLE001
-        first_line = (str(error).strip().splitlines() or [""])[0]
-        raise ValueError(f"{path} is not a π_L deployment file ({type(error).__name__}: {first_line})") from error
+        raise not_a_deployment_file(path, error) from error
     if actor.obs_dim != observation_dim(variant):
         raise ValueError(f"{path} takes {actor.obs_dim} inputs; variant '{variant}' gives {observation_dim(variant)}")
     if actor.num_actions != constants.NUM_JOINTS:
         raise ValueError(f"{path} gives {actor.num_actions} actions, the A1 has {constants.NUM_JOINTS} joints")
     return actor
+
+
+@dataclass(frozen=True)
+class PolicyVariant:
+    """The variant of a π_L file and where it was found."""
+
+    variant: str
+    source: str             # "recorded in the file", "recorded in pi_L_bio.json", ...
+    assumed: bool = False   # nothing records it: the default for the file's input size
+
+
+def policy_variant(path: Path) -> PolicyVariant:
+    """The variant π_L ``path`` was trained as, from the first of: the file itself (``export_actor``'s
+    ``variant``); its ship record ``<name>.json`` (its ``variant``, or, in records written before
+    ship wrote one, the variant its evaluation ran); the run's ``config.json`` beside a run's
+    actor.pt (``env.variant``). With no record, the input size: 53 is no_beta's
+    alone; 69, bio's and no_se's, is taken as bio (``assumed``). ValueError in one line for a file or
+    record that cannot be read, an unknown variant, or one that does not take the file's inputs."""
+    if not path.is_file():
+        raise ValueError(f"no policy file {path}")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+        if blob.get("format") != EXPORT_FORMAT:
+            raise ValueError(f"not an {EXPORT_FORMAT} file")
+        inputs = int(blob["layer_dims"][0])
+    except Exception as error:  # noqa: BLE001 - as in load_policy: any of them means a damaged file
+        raise not_a_deployment_file(path, error) from error
+    found = (blob["variant"], "recorded in the file", path) if "variant" in blob else recorded_variant(path)
+    if found is not None:
+        variant, source, record = found
+        if variant not in VARIANTS:
+            raise ValueError(f"{record}: recorded variant {variant!r} is not a π_L variant; valid: {', '.join(VARIANTS)}")
+        if observation_dim(variant) != inputs:
+            raise ValueError(f"{record} records variant '{variant}' ({observation_dim(variant)} inputs), "
+                             f"but {path} takes {inputs}")
+        return PolicyVariant(variant, source)
+    fits = [v for v in VARIANTS if observation_dim(v) == inputs]
+    if len(fits) == 1:
+        return PolicyVariant(fits[0], f"no record; {inputs} inputs are {fits[0]}'s alone")
+    if DEFAULT_VARIANT in fits:
+        others = ", ".join(v for v in fits if v != DEFAULT_VARIANT)
+        return PolicyVariant(DEFAULT_VARIANT, f"assumed: no record says, and {others} takes {inputs} inputs too",
+                             assumed=True)
+    raise ValueError(f"{path} takes {inputs} inputs; no π_L variant does "
+                     f"({', '.join(f'{v} {observation_dim(v)}' for v in VARIANTS)})")
+
+
+def recorded_variant(path: Path) -> tuple[object, str, Path] | None:
+    """(variant, where it was read, the record) from the records beside π_L ``path``: its ship
+    record, else its run's config.json; None when neither names one."""
+    record, config = path.with_suffix(".json"), path.parent / "config.json"
+    if record.is_file():
+        data = read_record(record)
+        evaluation = data.get("evaluation")
+        variant = data.get("variant", evaluation.get("variant") if isinstance(evaluation, dict) else None)
+        if variant is not None:
+            return variant, f"recorded in {record.name}", record
+    if config.is_file():
+        env = read_record(config).get("env")
+        if isinstance(env, dict) and env.get("variant") is not None:
+            return env["variant"], f"recorded in its run's {config.name}", config
+    return None
+
+
+def read_record(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{path} is not a training record ({type(error).__name__}: {error})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not a training record (a JSON {type(data).__name__}, not an object)")
+    return data
 
 
 # --- π_G ------------------------------------------------------------------------------------------

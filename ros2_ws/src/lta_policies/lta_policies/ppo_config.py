@@ -263,7 +263,7 @@ def _actor_state(src: Any) -> tuple[dict, str | None, float]:
 
 
 def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activation: str = "leaky_relu", obs_groups: list[str] | None = None,
-                 obs_eps: float = 1e-2) -> DeployedActor:
+                 obs_eps: float = 1e-2, variant: str | None = None) -> DeployedActor:
     """Write the actor MLP and its observation normalizer to ``path`` for deployment. Returns the module
     (``path`` None: only build it, e.g. to evaluate a checkpoint).
 
@@ -271,7 +271,8 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activati
     runner checkpoint (a path or loaded dict). A checkpoint does not record the activation or the obs
     groups, so pass ``activation`` / ``obs_groups`` for it; they are read from the model otherwise.
     ``obs_eps`` is read from the model's ``EmpiricalNormalization`` when there is one; for a checkpoint it must
-    match that (1e-2 in rsl_rl 5.5.1).
+    match that (1e-2 in rsl_rl 5.5.1). ``variant`` (a π_L's: bio, no_beta, no_se) is recorded in the
+    file as ``"variant"`` when given (``policy_file.policy_variant`` reads it); files without it still load.
     """
     state, act_name, act_param = _actor_state(runner_or_policy)
     if act_name is None:
@@ -306,6 +307,7 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activati
         "state_dict": {k: v.detach().clone() for k, v in actor.state_dict().items()},
         # training-time exploration std, for reference only; the deployed actor outputs the mean
         "train_std": state[std_key].detach().clone() if std_key else None,
+        **({"variant": variant} if variant is not None else {}),
     }, path)
     return actor
 

@@ -4,8 +4,8 @@
         [--command "the command that trained it"]
 
 Exports the actor and its observation normaliser (lta_policies/data/<name>.pt, loadable with
-``load_actor``), evaluates it per gait (``lta_policies.evaluate``) and writes
-lta_policies/data/<name>.json: run, checkpoint, iteration, samples, wall time, seed, commit,
+``load_actor``, its π_L variant recorded in it), evaluates it per gait (``lta_policies.evaluate``)
+and writes lta_policies/data/<name>.json: variant, run, checkpoint, iteration, samples, wall time, seed, commit,
 command and the evaluation figures. A run started with ``train --init-from`` is traced back to
 the run it came from (or to the shipped weights it started from, and their own stages): the JSON lists every stage (run, iterations, command, commit, wall time) and
 sums samples and wall time over them. ``--fig3a DIR`` also runs the Figure 3a study into DIR and
@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     weights = args.out_dir / f"{args.name}.pt"
-    export_actor(blob, weights)
+    export_actor(blob, weights, variant=env_cfg["variant"])
     result = evaluate(weights, env_cfg["variant"], args.robots_per_gait, args.seconds, seed=123, threads=args.threads)
     print(format_result(result))
     fig3a = None
@@ -147,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
                             f"--variant {env_cfg['variant']} --seed 123", "terrains": summary(rows)}
     record = {
         "weights": weights.name,
+        "variant": env_cfg["variant"],
         "run": args.run_dir.name,
         "checkpoint": checkpoint.name,
         "iteration": iteration,

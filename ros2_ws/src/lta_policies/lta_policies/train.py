@@ -48,6 +48,7 @@ from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
 from lta_policies.ppo_config import ENTROPY_COEF, export_actor, install_std_floor, ppo_runner_config
 from lta_policies.recipes import DEFAULT_RECIPE, RECIPES
+from lta_policies.rewards import RewardWeights
 from lta_policies.warm_start import freeze_actor, is_deployment_file, load_deployed_actor
 
 INIT_STD = 0.5  # ours: q* = 0.8 a + q0, so std 1 would be 0.8 rad of joint noise
@@ -181,6 +182,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--entropy-coef", type=float, default=ENTROPY_COEF,
                         help="PPO's entropy bonus; lower it when the action std drifts up over a long "
                              f"fine-tuning (default: {ENTROPY_COEF})")
+    parser.add_argument("--velocity-scale", type=float, default=RewardWeights().velocity_scale, metavar="M_S",
+                        help="the velocity kernel's scale in r_vcmd = psi(||v - v_cmd||^2 / scale^2) [m/s]: errors "
+                             "well below it are hardly paid (psi is flat to the 4th power); lower it to pay for "
+                             f"precision in a fine-tuning (default: {RewardWeights().velocity_scale})")
     parser.add_argument("--critic-warmup", type=int, metavar="K",
                         help="iterations that train the critic alone before the actor moves (default: "
                              f"{DEFAULT_CRITIC_WARMUP} from deployment weights, else 0)")
@@ -266,6 +271,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--learning-rate must be > 0, got {args.learning_rate:g}")
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         parser.error("--device cuda asked for, but torch sees no CUDA device")
+    if not (math.isfinite(args.velocity_scale) and args.velocity_scale > 0.0):
+        parser.error(f"--velocity-scale must be a finite number > 0, got {args.velocity_scale}")
     if not (math.isfinite(args.entropy_coef) and args.entropy_coef >= 0.0):
         parser.error(f"--entropy-coef must be a finite number >= 0, got {args.entropy_coef}")
     if args.resume and args.init_from:
@@ -304,7 +311,8 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     terrain, commands = RECIPES[args.recipe]
     env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
-                                  seed=seed, device=device, terrain=terrain, commands=commands)
+                                  seed=seed, device=device, terrain=terrain, commands=commands,
+                                  weights=RewardWeights(velocity_scale=args.velocity_scale))
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
@@ -342,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
         "init_from": str(args.init_from) if args.init_from else None, "recipe": args.recipe,
         "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
-        "entropy_coef": args.entropy_coef,
+        "entropy_coef": args.entropy_coef, "velocity_scale": args.velocity_scale,
         "started_at": round(started, 1),
         "end_iteration": None,   # filled in when the session ends; a killed session keeps None
     }
@@ -360,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
     if not lead:
         return 0
     runner.save(str(run_dir / f"model_{runner.current_learning_iteration}.pt"))
-    export_actor(runner, run_dir / "actor.pt")
+    export_actor(runner, run_dir / "actor.pt", variant=args.variant)
 
     physics_share = env.timing["physics"] / max(sum(env.timing.values()), 1e-9)
     session.update({**session_totals(runner, start_iteration, samples_per_iteration, wall),

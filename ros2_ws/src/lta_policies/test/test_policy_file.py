@@ -70,3 +70,84 @@ def test_a_pi_G_trained_with_another_pi_L_is_named_and_one_without_a_record_is_n
     assert "pi_L_old.pt, sha256 abababababab" in problem and "than pi_L.pt" in problem and "\n" not in problem
     record.write_text("{damaged")                                    # load_gait_policy_file says so
     assert partner_mismatch(gait, loco) is None
+
+
+# --- the variant of a π_L file ----------------------------------------------------------------------
+def exported(path, variant=None):
+    """The shipped π_L written again by ``export_actor`` (from a checkpoint of its weights), with ``variant``."""
+    from lta_policies.ppo_config import export_actor
+
+    state = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)["state_dict"]
+    checkpoint = {"actor_state_dict": {"obs_normalizer._mean": state["obs_mean"], "obs_normalizer._std": state["obs_std"],
+                                       **{k: v for k, v in state.items() if k.startswith("mlp.")}}}
+    export_actor(checkpoint, path, variant=variant)
+    return path
+
+
+def test_export_records_the_variant_and_the_file_still_loads(tmp_path):
+    from lta_policies.ppo_config import load_actor
+
+    obs = torch.randn(5, observation_dim("bio"))
+    expected = load_actor(SHIPPED_LOCOMOTION_POLICY)(obs)
+    for variant in ("no_se", None):
+        path = exported(tmp_path / f"{variant}.pt", variant)
+        torch.testing.assert_close(load_actor(path)(obs), expected)
+        assert torch.load(path, weights_only=True).get("variant") == variant
+    assert "variant" not in torch.load(tmp_path / "None.pt", weights_only=True)   # as files were before
+
+
+def test_the_shipped_policy_is_bio_by_its_record():
+    from lta_policies.policy_file import PolicyVariant, policy_variant
+
+    # pi_L_bio.json predates a "variant" of its own: its evaluation's variant says it.
+    assert policy_variant(SHIPPED_LOCOMOTION_POLICY) == PolicyVariant("bio", "recorded in pi_L_bio.json")
+
+
+def test_the_variant_comes_from_the_file_then_its_record_then_its_run_then_its_inputs(tmp_path):
+    import json
+
+    from lta_policies.policy_file import PolicyVariant, policy_variant
+
+    run = tmp_path / "run"
+    run.mkdir()
+    path, record, config = run / "actor.pt", run / "actor.json", run / "config.json"
+    config.write_text(json.dumps({"env": {"variant": "bio", "num_envs": 256}}))
+    record.write_text(json.dumps({"variant": "no_se", "evaluation": {"variant": "bio"}}))
+    exported(path, "bio")
+    assert policy_variant(path) == PolicyVariant("bio", "recorded in the file")
+    exported(path)
+    assert policy_variant(path) == PolicyVariant("no_se", "recorded in actor.json")
+    record.write_text(json.dumps({"evaluation": {"variant": "no_se"}}))           # a record from before
+    assert policy_variant(path) == PolicyVariant("no_se", "recorded in actor.json")
+    record.write_text(json.dumps({"run": "without a variant"}))
+    config.write_text(json.dumps({"env": {"variant": "no_se"}}))
+    assert policy_variant(path) == PolicyVariant("no_se", "recorded in its run's config.json")
+    record.unlink()
+    config.unlink()
+    assert policy_variant(path) == PolicyVariant("bio", "assumed: no record says, and no_se takes 69 inputs too",
+                                                 assumed=True)
+    assert policy_variant(no_beta_policy(path)) == PolicyVariant("no_beta", "no record; 53 inputs are no_beta's alone")
+
+
+@pytest.mark.parametrize("make, needle", [
+    (lambda p: exported(p, "fast"), "pi.pt: recorded variant 'fast' is not a π_L variant; valid: bio, no_beta, no_se"),
+    (lambda p: exported(p, "no_beta"), "pi.pt records variant 'no_beta' (53 inputs), but"),
+    (lambda p: (p.with_suffix(".json").write_text('{"variant": "uni", "policy": "gait"}'), exported(p))[1],
+     "pi.json: recorded variant 'uni' is not a π_L variant"),
+    (lambda p: (p.with_suffix(".json").write_text('{"variant": "no_beta"}'), exported(p))[1],
+     "pi.json records variant 'no_beta' (53 inputs), but"),
+    (lambda p: (p.with_suffix(".json").write_text("{broken"), exported(p))[1], "pi.json is not a training record (JSONDecodeError"),
+    (lambda p: (p.with_suffix(".json").write_text("[]"), exported(p))[1], "pi.json is not a training record (a JSON list"),
+    (lambda p: (p.with_name("config.json").write_text('{"env": {"variant": "no_beta"}}'), exported(p))[1],
+     "config.json records variant 'no_beta' (53 inputs), but"),
+    (truncated_policy, "is not a π_L deployment file (RuntimeError"),
+    (lambda p: (torch.save({"format": "something else"}, p), p)[1], "is not a π_L deployment file (ValueError"),
+    (lambda p: p.with_name("missing.pt"), "no policy file"),
+])
+def test_a_wrong_or_unreadable_variant_record_fails_in_one_line(tmp_path, make, needle):
+    from lta_policies.policy_file import policy_variant
+
+    path = make(tmp_path / "pi.pt")
+    with pytest.raises(ValueError) as error:
+        policy_variant(path)
+    assert needle in str(error.value) and "\n" not in str(error.value), str(error.value)

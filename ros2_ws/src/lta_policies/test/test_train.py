@@ -37,6 +37,17 @@ def test_entropy_coefficient_reaches_ppo_and_the_provenance(tmp_path, capsys):
     assert "--entropy-coef must be a finite number >= 0" in capsys.readouterr().err
 
 
+def test_velocity_scale_reaches_the_reward_and_the_provenance(tmp_path, capsys):
+    assert train_main([*SMALL, "--iterations", "1", "--velocity-scale", "0.25", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["velocity_scale"] == 0.25
+    assert json.loads((run / "config.json").read_text())["env"]["weights"]["velocity_scale"] == 0.25
+    for bad in ("0", "nan"):
+        with pytest.raises(SystemExit):
+            train_main([*SMALL, "--iterations", "1", "--velocity-scale", bad, "--runs-dir", str(tmp_path)])
+        assert "--velocity-scale must be a finite number > 0" in capsys.readouterr().err
+
+
 def test_several_processes_need_a_gpu_each(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("WORLD_SIZE", "2")
     with pytest.raises(SystemExit):
