@@ -8,6 +8,11 @@ to a random level, so that the easy bands are not forgotten (the scheme of Rudin
 "Learning to walk in minutes", 2021, who judge tracking by the distance walked). Robots spawn on
 their band's centre line, facing along it (+x), so that walking keeps them on it.
 
+A share of the robots (``flat_share``, ours) can be held on the flat band for good: with every
+robot earning its way up, the flat band empties (session 7: no robot of 256 on level 0 and 3 on
+level 1 by iteration 2000), and a blind π_L trained only on rough bands lost its flat-ground
+precision (Figure 3a flat contact error 12 -> 20 %, its feet on the ground in swing).
+
 Why tracking counts: promoted for surviving alone, the policy learnt to survive the rough bands
 by giving up its commands (session 5: in 1300 iterations the training velocity error rose from
 0.35 to 0.72 and Figure 3a's flat cmd_err from 0.20 to 0.68, while h2's falls fell from 113 to 8).
@@ -37,11 +42,21 @@ PROMOTE_BELOW_CONTACT_ERROR = 0.22
 class TerrainCurriculum:
     """Per-robot levels and spawn poses; pure numpy, its own random stream."""
 
-    def __init__(self, num_envs: int, rng: np.random.Generator, initial_max_level: int = 3) -> None:
+    def __init__(self, num_envs: int, rng: np.random.Generator, initial_max_level: int = 3,
+                 flat_share: float = 0.0) -> None:
         if not 0 <= initial_max_level < NUM_LEVELS:
             raise ValueError(f"initial_max_level must lie in [0, {NUM_LEVELS - 1}], got {initial_max_level}")
+        if not 0.0 <= flat_share < 1.0:
+            raise ValueError(f"flat_share must lie in [0, 1), got {flat_share}")
         self.rng = rng
-        self.levels = rng.integers(0, initial_max_level + 1, num_envs)
+        # The first robots are held flat (robots are interchangeable: which ones does not matter).
+        self.held_flat = np.arange(num_envs) < int(flat_share * num_envs)
+        self.levels = np.where(self.held_flat, 0, rng.integers(0, initial_max_level + 1, num_envs))
+
+    @property
+    def climbing_levels(self) -> np.ndarray:
+        """The levels of the robots that earn theirs (not held flat)."""
+        return self.levels[~self.held_flat]
 
     def update(self, ids: np.ndarray, fell: np.ndarray, velocity_error: np.ndarray,
                contact_error: np.ndarray) -> None:
@@ -52,7 +67,7 @@ class TerrainCurriculum:
         levels = self.levels[ids] + up.astype(int) - down.astype(int)
         mastered = levels >= NUM_LEVELS
         levels[mastered] = self.rng.integers(0, NUM_LEVELS, int(mastered.sum()))
-        self.levels[ids] = np.clip(levels, 0, NUM_LEVELS - 1)
+        self.levels[ids] = np.where(self.held_flat[ids], 0, np.clip(levels, 0, NUM_LEVELS - 1))
 
     def state_dict(self) -> dict:
         return {"levels": self.levels.tolist()}
@@ -62,7 +77,8 @@ class TerrainCurriculum:
         saved = np.asarray(state["levels"], dtype=int)
         if saved.ndim != 1 or len(saved) == 0 or not ((0 <= saved) & (saved < NUM_LEVELS)).all():
             raise ValueError(f"terrain curriculum state: expected levels in [0, {NUM_LEVELS - 1}], got {saved}")
-        self.levels = saved.copy() if len(saved) == len(self.levels) else self.rng.choice(saved, len(self.levels))
+        levels = saved.copy() if len(saved) == len(self.levels) else self.rng.choice(saved, len(self.levels))
+        self.levels = np.where(self.held_flat, 0, levels)
 
     def spawn(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(base_xy (k, 2), base_yaw (k,)) for robots ``ids`` on their levels' bands."""

@@ -67,6 +67,8 @@ class LocomotionEnvConfig:
     # The paper trains π_L on flat ground only (Policy Training); "curriculum" (ours) spawns each
     # robot on a band of the roughness its record has earned (lta_policies.curriculum).
     terrain: str = "flat"
+    # With "curriculum": the share of robots held on its flat band (lta_policies.curriculum; ours).
+    flat_share: float = 0.0
     commands: CommandConfig = field(default_factory=CommandConfig)
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     weights: rewards.RewardWeights = field(default_factory=rewards.RewardWeights)
@@ -173,7 +175,7 @@ class LocomotionEnv:
         self.scheduler = GaitScheduler(n, dt=self.dt)
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
         # Its own random stream: the other draws stay those of a run without it.
-        self.curriculum = (TerrainCurriculum(n, np.random.default_rng([cfg.seed, 1]))
+        self.curriculum = (TerrainCurriculum(n, np.random.default_rng([cfg.seed, 1]), flat_share=cfg.flat_share)
                            if cfg.terrain == "curriculum" else None)
 
         if commands is not None:
@@ -242,7 +244,7 @@ class LocomotionEnv:
             if widen is not None:
                 log["/episode/command_reach"] = float(self.commands.reach)
             if self.curriculum is not None:
-                log["/episode/terrain_level"] = float(self.curriculum.levels.mean())
+                log["/episode/terrain_level"] = float(self.curriculum.climbing_levels.mean())
             self._reset(done_ids)
             # The new episode's first observation: the estimator and the scheduler take the
             # spawn sample for the reset robots only.
@@ -272,7 +274,7 @@ class LocomotionEnv:
         restored = []
         if self.curriculum is not None and "terrain" in state:
             self.curriculum.load_state_dict(state["terrain"])
-            restored.append(f"terrain (mean level {self.curriculum.levels.mean():.2f})")
+            restored.append(f"terrain (mean level {self.curriculum.climbing_levels.mean():.2f})")
         if self._widen_commands is not None and "commands" in state:
             self.commands.load_state_dict(state["commands"])
             restored.append(f"commands (reach {self.commands.reach:.2f})")

@@ -40,6 +40,24 @@ def test_levels_rise_on_a_tracked_episode_fall_on_a_fall_or_lost_commands():
         TerrainCurriculum(2, np.random.default_rng(0), initial_max_level=NUM_LEVELS)
 
 
+def test_robots_held_flat_stay_on_the_flat_band_whatever_their_episodes_and_a_checkpoint_say():
+    curriculum = TerrainCurriculum(8, np.random.default_rng(2), flat_share=0.3)   # 2 of 8 (floor)
+    held = curriculum.held_flat
+    assert held.tolist() == [True, True] + [False] * 6 and (curriculum.levels[held] == 0).all()
+    ids = np.arange(8)
+    for _ in range(3):   # tracked episodes: the others climb, the held ones stay
+        curriculum.update(ids, np.zeros(8, dtype=bool), np.zeros(8), np.zeros(8))
+    assert (curriculum.levels[held] == 0).all() and (curriculum.levels[~held] >= 3).all()
+    assert curriculum.climbing_levels.tolist() == curriculum.levels[~held].tolist()
+    curriculum.load_state_dict({"levels": [5] * 8})   # a checkpoint saved without the share
+    assert curriculum.levels.tolist() == [0, 0] + [5] * 6
+    same = TerrainCurriculum(8, np.random.default_rng(2))                          # no share: as before
+    assert not same.held_flat.any() and same.climbing_levels.tolist() == same.levels.tolist()
+    for bad in (-0.1, 1.0):
+        with pytest.raises(ValueError, match="flat_share"):
+            TerrainCurriculum(4, np.random.default_rng(0), flat_share=bad)
+
+
 def test_mastering_the_top_level_sends_robots_across_all_levels():
     curriculum = TerrainCurriculum(4000, np.random.default_rng(1))
     curriculum.levels[:] = NUM_LEVELS - 1

@@ -48,6 +48,17 @@ def test_velocity_scale_reaches_the_reward_and_the_provenance(tmp_path, capsys):
         assert "--velocity-scale must be a finite number > 0" in capsys.readouterr().err
 
 
+def test_flat_share_needs_a_terrain_curriculum_and_reaches_it(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        train_main([*SMALL, "--iterations", "1", "--flat-share", "0.25", "--runs-dir", str(tmp_path)])
+    assert "--flat-share needs a terrain curriculum" in capsys.readouterr().err
+    assert train_main([*SMALL, "--iterations", "1", "--recipe", "rough", "--flat-share", "0.25",
+                       "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["flat_share"] == 0.25
+    assert json.loads((run / "config.json").read_text())["env"]["flat_share"] == 0.25
+
+
 def test_several_processes_need_a_gpu_each(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("WORLD_SIZE", "2")
     with pytest.raises(SystemExit):
