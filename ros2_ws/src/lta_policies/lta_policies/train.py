@@ -171,7 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--device", default="cpu", help="torch device for the networks: cpu or cuda (default: cpu)")
     parser.add_argument("--iterations", type=int, default=1500, help="PPO iterations to run (default: 1500)")
     parser.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations (default: 50)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the env and torch (default: 0)")
+    parser.add_argument("--seed", type=int,
+                        help="seed of the env and torch (default: 0, or with --resume the run's own seed)")
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue this run from its newest checkpoint")
     parser.add_argument("--learning-rate", type=float, default=5e-4,
                         help="Adam's learning rate, also over a loaded checkpoint's (default: 5e-4, Table 3; "
@@ -209,10 +210,14 @@ def distributed_rank() -> tuple[int, int, int]:
             int(os.environ.get("LOCAL_RANK", "0")))
 
 
+def run_sessions(run_dir: Path) -> list[dict]:
+    provenance = run_dir / "provenance.json"
+    return json.loads(provenance.read_text())["sessions"] if provenance.is_file() else []
+
+
 def resumed_recipe(run_dir: Path, asked: str | None, parser: argparse.ArgumentParser) -> str:
     """The recipe a resumed run continues with: its own; asking for another one is an error."""
-    provenance = run_dir / "provenance.json"
-    sessions = json.loads(provenance.read_text())["sessions"] if provenance.is_file() else []
+    sessions = run_sessions(run_dir)
     recipe = sessions[-1].get("recipe", DEFAULT_RECIPE) if sessions else (asked or DEFAULT_RECIPE)
     if asked is not None and asked != recipe:
         parser.error(f"--resume {run_dir}: that run trains the {recipe!r} recipe, not {asked!r}")
@@ -304,9 +309,12 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"no model_<it>.pt checkpoint in {args.resume}")
         run_dir = args.resume
         args.recipe = resumed_recipe(run_dir, args.recipe, parser)
+        if args.seed is None:   # the run's own seed, as its first session had it
+            args.seed = next((int(s["seed"]) for s in run_sessions(run_dir) if s.get("seed") is not None), 0)
     else:
         run_dir = args.runs_dir / time.strftime(f"{args.policy}_{args.variant}_%Y%m%d_%H%M%S")
     args.recipe = args.recipe or DEFAULT_RECIPE
+    args.seed = 0 if args.seed is None else args.seed
     lead = rank == 0  # only rank 0 logs, checkpoints and writes the run's files
     if lead:
         run_dir.mkdir(parents=True, exist_ok=True)

@@ -59,6 +59,15 @@ def test_flat_share_needs_a_terrain_curriculum_and_reaches_it(tmp_path, capsys):
     assert json.loads((run / "config.json").read_text())["env"]["flat_share"] == 0.25
 
 
+def test_a_resume_keeps_the_runs_seed_unless_told_another(tmp_path):
+    assert train_main([*SMALL, "--iterations", "1", "--seed", "5", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert train_main([*SMALL, "--iterations", "1", "--resume", str(run)]) == 0
+    assert train_main([*SMALL, "--iterations", "1", "--resume", str(run), "--seed", "6"]) == 0
+    sessions = json.loads((run / "provenance.json").read_text())["sessions"]
+    assert [s["seed"] for s in sessions] == [5, 5, 6]
+
+
 def test_several_processes_need_a_gpu_each(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("WORLD_SIZE", "2")
     with pytest.raises(SystemExit):
