@@ -5,7 +5,10 @@ h0..h3, 5 repeats each (500 trials); within a trial the commanded gait steps thr
 moving gaits every 1 s, each repeat starting from another gait. Sensor noise of Table 4 is on;
 the robot is nominal (no randomisation). A trial fails when the robot falls. Per trial the CSV
 has the columns of the authors' data_fig3_fig3a_pi_bio.csv: mean absolute error of each velocity
-component, cmd_err = x + y + yaw errors, cont_err in %, terr_freq (0..3), failed.
+component, cmd_err = x + y + yaw errors, cont_err in %, terr_freq (0..3), failed. The orientation
+error ω_B^err of the paper's text ("base stability (magnitude of undesirable base angular
+velocities)", ω_B = [ω_x, ω_y] the roll and pitch rates of r_stab) is not a column of its own:
+it is roll_vel_err + pitch_vel_err (``trial_orientation_err``), commanded 0, in both files.
 """
 
 from __future__ import annotations
@@ -38,9 +41,21 @@ PAPER = {"falls": (0, 0, 0, 0), "cmd_err": (0.140, 0.155, 0.168, 0.185), "cont_e
 NOMINAL = RandomizationConfig(friction_std=0.0, trunk_mass_std=0.0, gain_std=0.0, init_q_range=0.0)
 
 
+def orientation_err(base_rate: np.ndarray) -> np.ndarray:
+    """ω_B^err of a tick: |ω_x| + |ω_y| [rad/s] from the roll and pitch rates (..., 2), commanded 0.
+    Its mean over a trial's ticks is the trial's roll_vel_err + pitch_vel_err."""
+    return np.abs(np.asarray(base_rate)).sum(axis=-1)
+
+
+def trial_orientation_err(row: dict) -> float:
+    """A trial's ω_B^err from its CSV row (ours or the authors'): mean |ω_x| + mean |ω_y| [rad/s]."""
+    return float(row["roll_vel_err"]) + float(row["pitch_vel_err"])
+
+
 def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int,
-                grid=(VX, YAW, REPEATS)) -> tuple[list[dict], dict]:
-    """All trials of one terrain at once; returns the CSV rows and per-gait sums."""
+                grid=(VX, YAW, REPEATS), trial_s: float = TRIAL_S) -> tuple[list[dict], dict]:
+    """All trials of one terrain at once; returns the CSV rows and per-gait sums. ``trial_s``:
+    the length of a trial, warm-up included (shorter in tests)."""
     vxs, yaws, repeats = grid
     trials = list(itertools.product(vxs, yaws, range(repeats)))
     n = len(trials)
@@ -48,7 +63,7 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
     offsets = np.array([repeat for _, _, repeat in trials])
     commands = GaitCycleCommands(v_cmd, MOVING_GAITS, GAIT_PERIOD_S, offsets)
     cfg = LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed + terrain_index,
-                              episode_seconds=TRIAL_S + 10.0, terrain=TERRAINS[terrain_index],
+                              episode_seconds=trial_s + 10.0, terrain=TERRAINS[terrain_index],
                               randomization=NOMINAL)
     env = LocomotionEnv(cfg, commands=commands)
     abs_err = np.zeros((n, 6))
@@ -58,7 +73,7 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
     per_gait = {g: {"contact": 0.0, "velocity": 0.0, "ticks": 0, "falls": 0} for g in MOVING_GAITS}
     obs = env.get_observations()
     with torch.inference_mode():
-        for _ in range(int(round(TRIAL_S / env.dt))):
+        for _ in range(int(round(trial_s / env.dt))):
             obs, _, _, _ = env.step(actor(obs["policy"]))
             step = env.last_step   # the tick as it ended: a fallen robot before its reset
             fell = step.fallen & ~failed
@@ -92,12 +107,13 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
 
 
 def run_protocol(actor, variant: str, out_dir: Path, seed: int = 0, threads: int = 2,
-                 terrains: tuple[int, ...] = (0, 1, 2, 3), grid=(VX, YAW, REPEATS)) -> tuple[str, list[dict]]:
+                 terrains: tuple[int, ...] = (0, 1, 2, 3), grid=(VX, YAW, REPEATS),
+                 trial_s: float = TRIAL_S) -> tuple[str, list[dict]]:
     """Run the study, write fig3a_<variant>.csv and .md into ``out_dir``; returns the markdown and the rows."""
     out_dir.mkdir(parents=True, exist_ok=True)
     rows, gait_tables = [], {}
     for k in terrains:
-        terrain_rows, gait_tables[k] = run_terrain(actor, variant, k, seed, threads, grid)
+        terrain_rows, gait_tables[k] = run_terrain(actor, variant, k, seed, threads, grid, trial_s)
         rows += terrain_rows
         print(f"[fig3a] {TERRAINS[k]}: {sum(r['failed'] for r in terrain_rows)} of {len(terrain_rows)} failed",
               flush=True)
@@ -111,7 +127,8 @@ def run_protocol(actor, variant: str, out_dir: Path, seed: int = 0, threads: int
 
 
 def summary(rows: list[dict]) -> dict[str, dict]:
-    """Per terrain: falls of the trials, and mean cmd_err and contact error [%] of those that did not fail."""
+    """Per terrain: falls of the trials, and mean cmd_err, contact error [%] and orientation error
+    (``trial_orientation_err``) of those that did not fail (failed rows hold placeholder errors)."""
     out = {}
     for k in sorted({int(r["terr_freq"]) for r in rows}):
         mine = [r for r in rows if int(r["terr_freq"]) == k]
@@ -120,6 +137,7 @@ def summary(rows: list[dict]) -> dict[str, dict]:
             "falls": sum(r["failed"] for r in mine), "trials": len(mine),
             "cmd_err": float(np.mean([r["cmd_err"] for r in ok])) if ok else float("nan"),
             "contact_error_pct": float(np.mean([r["cont_err"] for r in ok])) if ok else float("nan"),
+            "orientation_err": float(np.mean([trial_orientation_err(r) for r in ok])) if ok else float("nan"),
             "paper": {"falls": PAPER["falls"][k], "cmd_err": PAPER["cmd_err"][k], "contact_error_pct": PAPER["cont_err"][k]},
         }
     return out

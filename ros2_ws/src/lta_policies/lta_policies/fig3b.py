@@ -18,7 +18,7 @@ import numpy as np
 
 from lta_bgs.gaits import NAMES
 from lta_core import constants as C
-from lta_policies.fig3a import MOVING_GAITS, REPEATS, WARMUP_S
+from lta_policies.fig3a import MOVING_GAITS, REPEATS, WARMUP_S, orientation_err
 from lta_policies.profiles import Replay, ReplayCommands, replay
 
 TERRAINS = ("flat", "h3")        # Figure 3b: h0 and h3
@@ -63,10 +63,11 @@ def before_fall(fell_at: np.ndarray, ticks: int) -> np.ndarray:
 
 
 def summarise(t: np.ndarray, cmd_err: np.ndarray, contact_error_pct: np.ndarray, in_transition: np.ndarray,
-              fell_at: np.ndarray) -> dict:
+              fell_at: np.ndarray, orientation_error: np.ndarray | None = None) -> dict:
     """One terrain's figures from its per-tick series (N robots, T ticks): falls of N with their
-    times, and the mean cmd_err and contact error [%] over the live ticks (before the robot's
-    fall and after Figure 3a's warm-up), over all of them, in transition and settled."""
+    times, and the mean cmd_err and contact error [%] (and, given, the orientation error) over the
+    live ticks (before the robot's fall and after Figure 3a's warm-up), over all of them, in
+    transition and settled."""
     ticks = len(t)
     live = before_fall(fell_at, ticks) & (np.asarray(t) >= WARMUP_S)[None, :]
     fell = np.asarray(fell_at) < ticks
@@ -76,6 +77,10 @@ def summarise(t: np.ndarray, cmd_err: np.ndarray, contact_error_pct: np.ndarray,
     def mean(series: np.ndarray, mask: np.ndarray) -> float:
         return float(series[mask].mean()) if mask.any() else float("nan")
 
+    extra = {} if orientation_error is None else {
+        "orientation_err": mean(orientation_error, live),
+        "orientation_err_transition": mean(orientation_error, moving),
+        "orientation_err_settled": mean(orientation_error, settled)}
     return {"robots": len(fell_at), "falls": int(fell.sum()),
             "fell_at_s": [float(t[k]) for k in np.asarray(fell_at)[fell]],
             "cmd_err": mean(cmd_err, live), "contact_error_pct": mean(contact_error_pct, live),
@@ -83,7 +88,7 @@ def summarise(t: np.ndarray, cmd_err: np.ndarray, contact_error_pct: np.ndarray,
             "contact_error_pct_transition": mean(contact_error_pct, moving),
             "cmd_err_settled": mean(cmd_err, settled),
             "contact_error_pct_settled": mean(contact_error_pct, settled),
-            "transition_share": float(moving.sum() / live.sum()) if live.any() else float("nan")}
+            "transition_share": float(moving.sum() / live.sum()) if live.any() else float("nan"), **extra}
 
 
 def spans(t: np.ndarray, flags: np.ndarray) -> list[tuple[float, float]]:
@@ -109,21 +114,34 @@ def moving_mean(series: np.ndarray, window: int) -> np.ndarray:
     return np.where(finite, total / np.maximum(count, 1.0), np.nan)
 
 
-def run(actor, variant: str, seed: int, threads: int, out_dir: Path, name: str, terrains=TERRAINS,
-        seconds: float | None = None, robots: int | None = None) -> dict:
-    """Run the protocol on each terrain; write ``name``.png (the plot) and .csv (the per-tick
-    series) into ``out_dir``; returns the figures per terrain. ``seconds`` and ``robots``:
-    default the whole cycle (SECONDS) and ROBOTS; fewer in tests."""
+def replays(actor, variant: str, seed: int, threads: int, terrains=TERRAINS, seconds: float | None = None,
+            robots: int | None = None) -> dict[str, Replay]:
+    """The protocol replayed on each terrain. ``seconds`` and ``robots``: default the whole cycle
+    (SECONDS) and ROBOTS; fewer in tests."""
     seconds = SECONDS if seconds is None else seconds
     robots = ROBOTS if robots is None else robots
-    recs = {terrain: replay(actor, variant, terrain, replay_commands(seconds, robots), seconds, seed, threads)
+    return {terrain: replay(actor, variant, terrain, replay_commands(seconds, robots), seconds, seed, threads)
             for terrain in terrains}
+
+
+def summaries(recs: dict[str, Replay]) -> dict[str, dict]:
+    """``summarise`` per terrain, with the orientation error (Figure 3a's ω_B^err, per tick)."""
+    return {terrain: summarise(rec.t, tick_cmd_err(rec.v_actual, rec.v_cmd), 100 * rec.contact_error,
+                               rec.in_transition, rec.fell_at, orientation_err(rec.base_rate))
+            for terrain, rec in recs.items()}
+
+
+def run(actor, variant: str, seed: int, threads: int, out_dir: Path, name: str, terrains=TERRAINS,
+        seconds: float | None = None, robots: int | None = None) -> dict:
+    """Run the protocol on each terrain (``replays``); write ``name``.png (the plot) and .csv (the
+    per-tick series) into ``out_dir``; returns the figures per terrain."""
+    seconds = SECONDS if seconds is None else seconds
+    robots = ROBOTS if robots is None else robots
+    recs = replays(actor, variant, seed, threads, terrains, seconds, robots)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_csv(recs, out_dir / f"{name}.csv")
     plot(recs, out_dir / f"{name}.png")
-    summaries = {terrain: summarise(rec.t, tick_cmd_err(rec.v_actual, rec.v_cmd), 100 * rec.contact_error,
-                                    rec.in_transition, rec.fell_at) for terrain, rec in recs.items()}
-    return {"seconds": seconds, "robots": robots, "parameters": parameters(), "terrains": summaries}
+    return {"seconds": seconds, "robots": robots, "parameters": parameters(), "terrains": summaries(recs)}
 
 
 def parameters() -> dict:

@@ -115,6 +115,7 @@ class Replay:
     in_transition: np.ndarray     # (N, T) bool, the scheduler blends two gaits (κ)
     base_height: np.ndarray
     tilt: np.ndarray              # (N, T, 2) roll, pitch [rad]
+    base_rate: np.ndarray         # (N, T, 2) roll and pitch rates, body frame [rad/s]
     foot_height: np.ndarray       # (N, T, 4) above the ground under each foot [m]
     base_x: np.ndarray            # (N, T) world x [m]
     foot_force: np.ndarray        # (N, T, 4) normal contact force per foot [N] (noise-free sensor)
@@ -145,8 +146,8 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
                                             randomization=NOMINAL), commands=commands)
     steps = int(round(seconds / env.dt))
     keys = ("v_cmd", "v_actual", "cot", "torque_saturation", "external_work", "contact_error", "gait",
-            "base_height", "tilt", "foot_height", "base_x", "commanded_gait", "in_transition", "foot_force",
-            "foot_contact")
+            "base_height", "tilt", "base_rate", "foot_height", "base_x", "commanded_gait", "in_transition",
+            "foot_force", "foot_contact")
     out = {k: [] for k in keys}
     tick_metrics = TickMetrics(np.zeros(n))
     fell_at = np.full(n, steps)
@@ -168,6 +169,7 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
             out["gait"].append(ref.gait.copy())
             out["base_height"].append(truth.base_height.copy())
             out["tilt"].append(roll_pitch(truth.base_quaternion))
+            out["base_rate"].append(truth.base_angular_velocity[:, :2].copy())
             out["foot_height"].append(truth.foot_position[..., 2] - truth.foot_ground_height - C.FOOT_RADIUS)
             out["base_x"].append(truth.base_position[:, 0].copy())
             out["commanded_gait"].append(np.array(step.gait))
@@ -333,50 +335,95 @@ def format_profiles(side: dict, stop: dict) -> str:
     return "\n".join(lines)
 
 
+@dataclass
+class Fig3cSeries:
+    """One run of the Figure 3c plot: a column of base height, orientation error and foot heights."""
+
+    title: str
+    t: np.ndarray                 # (T,) [s]
+    base_height: np.ndarray       # (T,) [m]
+    tilt_deg: np.ndarray          # (T,) |roll, pitch| [deg], the desired orientation is level
+    foot_height: np.ndarray       # (T, 4) [m], FL FR RL RR
+
+
+def tilt_deg(roll_pitch_rad: np.ndarray) -> np.ndarray:
+    """Figure 3c's |ω̄_B^err|, the magnitude of the orientation error: |(roll, pitch)| [deg] of (..., 2) [rad]."""
+    return np.degrees(np.linalg.norm(roll_pitch_rad, axis=-1))
+
+
+def fig3c_replay(actor, variant: str, seed: int, threads: int, seconds: float = FIG3C_SECONDS) -> Replay:
+    """One robot trotting at 0.5 m/s over the bars for ``seconds`` (the protocol's 7 s; fewer in tests)."""
+    commands = ReplayCommands(np.array([0.0]), np.array([[[FIG3C_SPEED, 0.0, 0.0]]]), np.array([TROT]))
+    return replay(actor, variant, "steps", commands, seconds, seed, threads)
+
+
+def fig3c_figures(rec: Replay) -> dict:
+    """The summary figures of a Figure 3c replay, over the ticks before the fall."""
+    tilt = tilt_deg(rec.tilt[0])
+    live = rec.live()[0]
+    if not live.any():   # fell on the first tick
+        nan = float("nan")
+        return {"falls": 1, "distance_m": 0.0, "base_height_mean": nan, "base_height_std": nan,
+                "tilt_deg_mean": nan, "tilt_deg_max": nan}
+    return {"falls": int(rec.fell_at[0] < len(rec.t)),
+            "distance_m": float(rec.base_x[0, live][-1] - rec.base_x[0, 0]),
+            "base_height_mean": float(rec.base_height[0, live].mean()),
+            "base_height_std": float(rec.base_height[0, live].std()),
+            "tilt_deg_mean": float(tilt[live].mean()), "tilt_deg_max": float(tilt[live].max())}
+
+
+def fig3c_series(rec: Replay, title: str) -> Fig3cSeries:
+    """The plot's column of a replay, up to its fall (after a fall the env has respawned the robot)."""
+    end = rec.fell_at[0]
+    title += f", fell at {rec.t[end]:.2f} s" if end < len(rec.t) else ""
+    return Fig3cSeries(title, rec.t[:end], rec.base_height[0, :end], tilt_deg(rec.tilt[0, :end]),
+                       rec.foot_height[0, :end])
+
+
+def authors_fig3c(paper_data: Path = PAPER_DATA) -> Fig3cSeries | None:
+    """The authors' π_L^bio run (data_fig3_fig3c_pi_bio.csv); None without the file."""
+    path = paper_data / "data_fig3_fig3c_pi_bio.csv"
+    if not path.is_file():
+        return None
+    d = read_columns(path)
+    return Fig3cSeries("authors (data_fig3_fig3c_pi_bio.csv)", d["time"], d["base_pos_z"],
+                       tilt_deg(np.stack([d["base_ang_roll"], d["base_ang_pitch"]], axis=1)),
+                       np.stack([d[f"{leg}_foot_pos_z"] for leg in C.LEG_NAMES], axis=1))
+
+
+def series_figures(run: Fig3cSeries) -> dict:
+    return {"base_height_mean": float(run.base_height.mean()), "base_height_std": float(run.base_height.std()),
+            "tilt_deg_mean": float(run.tilt_deg.mean()), "tilt_deg_max": float(run.tilt_deg.max())}
+
+
 def fig3c(actor, variant: str, seed: int, threads: int, out_png: Path, paper_data: Path = PAPER_DATA) -> dict:
     """Trot at 0.5 m/s over the bars; a plot beside the authors' run, and summary figures."""
-    times = np.array([0.0])
-    commands = ReplayCommands(times, np.array([[[FIG3C_SPEED, 0.0, 0.0]]]), np.array([TROT]))
-    rec = replay(actor, variant, "steps", commands, FIG3C_SECONDS, seed, threads)
-    path = paper_data / "data_fig3_fig3c_pi_bio.csv"
-    paper = read_columns(path) if path.is_file() else None
-    ours_tilt = np.degrees(np.linalg.norm(rec.tilt[0], axis=1))
-    live = rec.live()[0]
-    result = {"falls": int(rec.fell_at[0] < len(rec.t)),
-              "distance_m": float(rec.base_x[0, live][-1] - rec.base_x[0, 0]),
-              "base_height_mean": float(rec.base_height[0, live].mean()),
-              "base_height_std": float(rec.base_height[0, live].std()),
-              "tilt_deg_mean": float(ours_tilt[live].mean()), "tilt_deg_max": float(ours_tilt[live].max())}
-    paper_tilt = None
-    if paper is not None:
-        paper_tilt = np.degrees(np.hypot(paper["base_ang_roll"], paper["base_ang_pitch"]))
-        result["authors"] = {"base_height_mean": float(paper["base_pos_z"].mean()),
-                             "base_height_std": float(paper["base_pos_z"].std()),
-                             "tilt_deg_mean": float(paper_tilt.mean()), "tilt_deg_max": float(paper_tilt.max())}
-    _plot_fig3c(rec, paper, ours_tilt, paper_tilt, out_png)
+    rec = fig3c_replay(actor, variant, seed, threads)
+    result = fig3c_figures(rec)
+    runs = [fig3c_series(rec, "ours (MuJoCo)")]
+    authors = authors_fig3c(paper_data)
+    if authors is not None:
+        result["authors"] = series_figures(authors)
+        runs.append(authors)
+    plot_fig3c(runs, out_png)
     return result
 
 
-def _plot_fig3c(rec: Replay, paper: dict, ours_tilt: np.ndarray, paper_tilt: np.ndarray, out_png: Path) -> None:
+def plot_fig3c(runs: list[Fig3cSeries], out_png: Path) -> None:
+    """A column per run: base height, orientation error and foot heights, each row on one scale."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    end = rec.fell_at[0]    # after a fall the env has respawned the robot: not part of this run
-    title = "ours (MuJoCo)" + (f", fell at {rec.t[end]:.2f} s" if end < len(rec.t) else "")
-    runs = [(rec.t[:end], rec.base_height[0, :end], ours_tilt[:end], rec.foot_height[0, :end], title)]
-    if paper is not None:
-        runs.append((paper["time"], paper["base_pos_z"], paper_tilt,
-                     np.stack([paper[f"{leg}_foot_pos_z"] for leg in C.LEG_NAMES], axis=1),
-                     "authors (data_fig3_fig3c_pi_bio.csv)"))
-    fig, axes = plt.subplots(3, len(runs), sharex=True, squeeze=False, figsize=(5.5 * len(runs), 7))
-    for col, (t, height, tilt, feet, title) in enumerate(runs):
-        axes[0, col].plot(t, height)
-        axes[0, col].set_title(title)
-        axes[1, col].plot(t, tilt)
+    fig, axes = plt.subplots(3, len(runs), sharex=True, sharey="row", squeeze=False,
+                             figsize=(5.5 * len(runs), 7))
+    for col, run in enumerate(runs):
+        axes[0, col].plot(run.t, run.base_height)
+        axes[0, col].set_title(run.title, fontsize=10)
+        axes[1, col].plot(run.t, run.tilt_deg)
         for leg, name in enumerate(C.LEG_NAMES):
-            axes[2, col].plot(t, feet[:, leg], label=name, lw=0.8)
+            axes[2, col].plot(run.t, run.foot_height[:, leg], label=name, lw=0.8)
         axes[2, col].set_xlabel("time [s]")
     axes[0, 0].set_ylabel("base height [m]")
     axes[1, 0].set_ylabel("orientation error [deg]")
