@@ -144,7 +144,8 @@ def locomotion_reward(step: StepRecord, cfg: LocomotionEnvConfig,
     terms = {
         "efficiency": rewards.efficiency(step.jerk, sensor.tau, step.action, step.last_action, w),
         "velocity": rewards.velocity_tracking(v_planar, step.v_cmd, w.velocity_scale),
-        "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet_in_yaw_frame(truth), feet_ref),
+        "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet_in_yaw_frame(truth), feet_ref,
+                                      w.swing_height_scale),
         "stability": rewards.stability(
             truth.foot_velocity, ref.contact_ref, truth.base_angular_velocity[:, :2],
             stability_error(truth.gravity_body), truth.base_height - cfg.target_height, sensor.q[:, HIP_JOINTS]),

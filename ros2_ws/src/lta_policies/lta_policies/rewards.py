@@ -35,6 +35,11 @@ class RewardWeights:
     # without it ending an episode by falling would pay; at 20 the sharper velocity kernel
     # bought speed with falls (Figure 3a flat: 15-29 falls), hence several episodes' return.
     fall_penalty: float = 100.0
+    # Ours, off by default (None: the paper's r_f): the feet's height error divided by this [m]
+    # and added again, so that a swing foot kept on the ground is paid for beyond its contact
+    # mismatch. In metres squared alone a foot 9 cm short of the apex costs 0.008, against 1 for
+    # one mismatched contact; on rough ground π_L learnt to leave swing feet down (session 7).
+    swing_height_scale: float | None = None
 
 
 def efficiency(jerk: np.ndarray, tau: np.ndarray, action: np.ndarray, last_action: np.ndarray,
@@ -50,10 +55,14 @@ def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray, scale: float = 1.
 
 
 def gait_tracking(contact: np.ndarray, contact_ref: np.ndarray, feet: np.ndarray,
-                  feet_ref: np.ndarray) -> np.ndarray:
-    """r_f = |c_err| + sum_i ||p_i - p_i_ref||^2; feet (N, 4, 3) in the BGS reference frame."""
+                  feet_ref: np.ndarray, height_scale: float | None = None) -> np.ndarray:
+    """r_f = |c_err| + sum_i ||p_i - p_i_ref||^2; feet (N, 4, 3) in the BGS reference frame.
+    With ``height_scale`` (ours) also + sum_i ((z_i - z_i_ref) / height_scale)^2."""
     mismatched = (contact != contact_ref).sum(-1)
-    return mismatched + np.square(feet - feet_ref).sum((-1, -2))
+    r_f = mismatched + np.square(feet - feet_ref).sum((-1, -2))
+    if height_scale is not None:
+        r_f = r_f + np.square((feet[..., 2] - feet_ref[..., 2]) / height_scale).sum(-1)
+    return r_f
 
 
 def stability(stance_foot_velocity: np.ndarray, stance: np.ndarray, omega_xy: np.ndarray,

@@ -187,6 +187,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the velocity kernel's scale in r_vcmd = psi(||v - v_cmd||^2 / scale^2) [m/s]: errors "
                              "well below it are hardly paid (psi is flat to the 4th power); lower it to pay for "
                              f"precision in a fine-tuning (default: {RewardWeights().velocity_scale})")
+    parser.add_argument("--swing-height-scale", type=float, metavar="M",
+                        help="add the feet's height error divided by M [m], squared, to r_f (ours), so that a "
+                             "swing foot left on the ground costs more than its contact mismatch (default: off, "
+                             "the paper's r_f)")
     parser.add_argument("--flat-share", type=float, default=0.0, metavar="F",
                         help="with a terrain curriculum (recipes rough, robust): the share of robots held on its "
                              "flat band, so that flat ground stays in the training mix (default: 0)")
@@ -281,6 +285,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--device cuda asked for, but torch sees no CUDA device")
     if not (math.isfinite(args.velocity_scale) and args.velocity_scale > 0.0):
         parser.error(f"--velocity-scale must be a finite number > 0, got {args.velocity_scale}")
+    if args.swing_height_scale is not None and not (math.isfinite(args.swing_height_scale)
+                                                    and args.swing_height_scale > 0.0):
+        parser.error(f"--swing-height-scale must be a finite number > 0, got {args.swing_height_scale}")
     if not (math.isfinite(args.flat_share) and 0.0 <= args.flat_share < 1.0):
         parser.error(f"--flat-share must lie in [0, 1), got {args.flat_share}")
     if not (math.isfinite(args.entropy_coef) and args.entropy_coef >= 0.0):
@@ -327,7 +334,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--flat-share needs a terrain curriculum; the {args.recipe!r} recipe trains on {terrain!r}")
     env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
                                   seed=seed, device=device, terrain=terrain, commands=commands,
-                                  weights=RewardWeights(velocity_scale=args.velocity_scale), flat_share=args.flat_share)
+                                  weights=RewardWeights(velocity_scale=args.velocity_scale,
+                                                        swing_height_scale=args.swing_height_scale),
+                                  flat_share=args.flat_share)
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
@@ -366,7 +375,7 @@ def main(argv: list[str] | None = None) -> int:
         "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
         "entropy_coef": args.entropy_coef, "velocity_scale": args.velocity_scale,
-        "flat_share": args.flat_share,
+        "flat_share": args.flat_share, "swing_height_scale": args.swing_height_scale,
         "started_at": round(started, 1),
         "end_iteration": None,   # filled in when the session ends; a killed session keeps None
     }

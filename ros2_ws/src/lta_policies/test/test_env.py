@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 import torch
 
 from lta_policies import SHIPPED_LOCOMOTION_POLICY
-from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
+from lta_policies.env import LocomotionEnv, LocomotionEnvConfig, feet_in_yaw_frame
 from lta_policies.ppo_config import load_actor
 from lta_policies.evaluate import main as evaluate_main
 from lta_policies.ship import main as ship_main
@@ -190,4 +191,14 @@ def test_the_step_record_keeps_a_fall_as_it_ended_and_the_reward_is_a_function_o
     # The fall penalty is in it, once: the falling tick is paid at least fall_penalty less.
     reward, _ = locomotion_reward(step, cfg, env.dt)
     assert (reward[fell] < -cfg.weights.fall_penalty + 15 * env.dt).all()
+    # The swing-height option pays the feet's height error again, in r_f alone.
+    scaled = dataclasses.replace(cfg, weights=dataclasses.replace(cfg.weights, swing_height_scale=0.05))
+    record = records[len(records) // 2]
+    _, plain = locomotion_reward(record, cfg, env.dt)
+    _, paid = locomotion_reward(record, scaled, env.dt)
+    dz = feet_in_yaw_frame(record.truth)[..., 2] - record.reference.p_z
+    np.testing.assert_allclose(paid["gait"] - plain["gait"], np.square(dz / 0.05).sum(-1))
+    assert (paid["gait"] > plain["gait"]).all()
+    for term in ("efficiency", "velocity", "stability"):
+        np.testing.assert_array_equal(paid[term], plain[term])
     env.close()

@@ -168,6 +168,10 @@ def test_gait_tracking_by_hand():
     feet[1, 3] += [0.3, 0.4, 0.0]              # 0.25
     # one foot off its contact reference, then all four
     np.testing.assert_allclose(rewards.gait_tracking(contact, ref, feet, feet_ref), [1.06, 4.25])
+    # With a height scale, only z errors count again: (-0.1 / 0.05)^2 = 4 on the first robot.
+    np.testing.assert_allclose(rewards.gait_tracking(contact, ref, feet, feet_ref, height_scale=0.05), [5.06, 4.25])
+    feet[1, 1, 2] += 0.1                        # a swing foot 0.1 m below its reference
+    np.testing.assert_allclose(rewards.gait_tracking(contact, ref, feet, feet_ref, height_scale=0.1), [2.06, 5.26])
 
 
 def test_stability_by_hand():

@@ -68,6 +68,16 @@ def test_a_resume_keeps_the_runs_seed_unless_told_another(tmp_path):
     assert [s["seed"] for s in sessions] == [5, 5, 6]
 
 
+def test_swing_height_scale_reaches_the_reward_and_the_provenance(tmp_path, capsys):
+    assert train_main([*SMALL, "--iterations", "1", "--swing-height-scale", "0.09", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["swing_height_scale"] == 0.09
+    assert json.loads((run / "config.json").read_text())["env"]["weights"]["swing_height_scale"] == 0.09
+    with pytest.raises(SystemExit):
+        train_main([*SMALL, "--iterations", "1", "--swing-height-scale", "-1", "--runs-dir", str(tmp_path)])
+    assert "--swing-height-scale must be a finite number > 0" in capsys.readouterr().err
+
+
 def test_several_processes_need_a_gpu_each(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("WORLD_SIZE", "2")
     with pytest.raises(SystemExit):
