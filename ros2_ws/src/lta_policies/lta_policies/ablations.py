@@ -29,7 +29,8 @@ from lta_bgs.gaits import NAMES
 from lta_core import constants as C
 from lta_policies import fig3a, fig3b, profiles
 from lta_policies.observation import VARIANTS, observation_dim
-from lta_policies.policy_file import file_sha256, load_policy, policy_variant, read_record
+from lta_policies.policy_file import file_sha256, load_policy, policy_variant
+from lta_policies.recipes import read_record
 from lta_policies.profiles import PAPER_DATA, Replay
 
 POLICIES = VARIANTS                        # bio, no_beta, no_se: the order of every table

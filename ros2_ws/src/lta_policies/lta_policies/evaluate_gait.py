@@ -248,8 +248,7 @@ def load_policy_spec(spec: str) -> GaitPolicy:
         stem = path.stem[len("pi_G_"):] if path.stem.startswith("pi_G_") else path.stem
         name = record.get("variant") or stem
     ratio = int(record.get("settings", {}).get("policy_ratio", 1))
-    return GaitPolicy(name=name, path=path, actor=actor, ratio=max(ratio, 1),
-                      locomotion_sha256=record.get("locomotion_policy", {}).get("sha256"))
+    return GaitPolicy(name=name, path=path, actor=actor, ratio=max(ratio, 1))
 
 
 def choose_policies(specs: list[str], protocol: str) -> tuple[list[GaitPolicy], list[str]]:
@@ -325,8 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """``argv``: the options after ``gait`` (default: the command line's)."""
-    from lta_policies.policy_file import load_policy
-    from lta_policies.policy_file import file_sha256
+    from lta_policies.policy_file import file_sha256, load_policy, partner_mismatch
 
     parser = build_parser()
     args = parser.parse_args(sys.argv[2:] if argv is None else argv)
@@ -350,10 +348,7 @@ def main(argv: list[str] | None = None) -> int:
                      "and --measure-s of at least two ticks")
     torch.set_num_threads(args.threads)
     sha = file_sha256(args.locomotion_policy)
-    for p in policies:
-        if p.locomotion_sha256 and p.locomotion_sha256 != sha:
-            notes.append(f"π_G {p.name} ({p.path}) was trained with another π_L (sha256 {p.locomotion_sha256[:12]}); "
-                         f"walking with {args.locomotion_policy} (sha256 {sha[:12]})")
+    notes += [problem for p in policies if (problem := partner_mismatch(p.path, args.locomotion_policy))]
     for note in notes:
         print(f"[evaluate gait] note: {note}", flush=True)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -171,7 +171,6 @@ class GaitPolicy:
     path: Path
     actor: torch.nn.Module
     ratio: int = 1
-    locomotion_sha256: str | None = None     # the π_L it was trained with (from its .json)
 
 
 class ChosenReplayCommands(profiles.ReplayCommands):

@@ -13,6 +13,7 @@ import torch
 
 from lta_policies.observation import VARIANTS, observation_dim
 from lta_policies.ppo_config import EXPORT_FORMAT, load_actor
+from lta_policies.recipes import read_record
 from lta_core import constants
 
 DEFAULT_VARIANT = "bio"  # the paper's π_L; the node's ``variant`` parameter chooses another
@@ -104,16 +105,6 @@ def recorded_variant(path: Path) -> tuple[object, str, Path] | None:
     return None
 
 
-def read_record(path: Path) -> dict:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as error:
-        raise ValueError(f"{path} is not a training record ({type(error).__name__}: {error})") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{path} is not a training record (a JSON {type(data).__name__}, not an object)")
-    return data
-
-
 # --- π_G ------------------------------------------------------------------------------------------
 DEFAULT_GAIT_POLICY = Path(__file__).parent / "data" / "pi_G_uni.pt"   # what `ship` writes for --variant uni
 TRAIN_GAIT_HINT = ("train one with `python -m lta_policies.train gait --variant uni` and ship it with "
@@ -134,10 +125,13 @@ def partner_mismatch(gait_policy: Path, locomotion_policy: Path) -> str | None:
     except (OSError, ValueError, AttributeError):
         return None   # load_gait_policy_file reports a damaged record
     sha = trained_with.get("sha256") if isinstance(trained_with, dict) else None
-    if not sha or sha == file_sha256(locomotion_policy):
+    if not sha:
+        return None
+    running = file_sha256(locomotion_policy)
+    if sha == running:
         return None
     return (f"π_G {gait_policy.name} was trained with another π_L ({trained_with.get('file', '?')}, sha256 "
-            f"{sha[:12]}) than {locomotion_policy.name} (sha256 {file_sha256(locomotion_policy)[:12]}): "
+            f"{sha[:12]}) than {locomotion_policy.name} (sha256 {running[:12]}): "
             "its gait choices may not suit this π_L")
 
 

@@ -22,6 +22,18 @@ RECIPES: dict[str, tuple[str, CommandConfig]] = {
 DEFAULT_RECIPE = "flat"   # also the recipe of every stage recorded before recipes existed
 
 
+def read_record(path: Path) -> dict:
+    """A training record (a ship record, a run's provenance.json or config.json) as its JSON
+    object; ValueError in one line when it cannot be read or is not an object."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{path} is not a training record ({type(error).__name__}: {error})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not a training record (a JSON {type(data).__name__}, not an object)")
+    return data
+
+
 def trained_recipe(policy: Path) -> tuple[str, Path] | None:
     """The recipe ``policy`` was last trained with, and the record that says so: the shipped
     record beside deployment weights (``<name>.json``, its last stage) or the run's
@@ -30,10 +42,11 @@ def trained_recipe(policy: Path) -> tuple[str, Path] | None:
     for record, key in ((policy.with_suffix(".json"), "stages"), (policy.parent / "provenance.json", "sessions")):
         if not record.is_file():
             continue
+        data = read_record(record)
         try:
-            entries = json.loads(record.read_text())[key]
+            entries = data[key]
             recipe = entries[-1].get("recipe", DEFAULT_RECIPE) if entries else DEFAULT_RECIPE
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
+        except (KeyError, TypeError, AttributeError) as error:
             raise ValueError(f"{record} is not a training record ({type(error).__name__}: {error})") from None
         if recipe not in RECIPES:
             raise ValueError(f"{record}: unknown recipe {recipe!r}; known: {', '.join(RECIPES)}")
