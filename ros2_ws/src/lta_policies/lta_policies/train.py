@@ -322,6 +322,9 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = args.runs_dir / time.strftime(f"{args.policy}_{args.variant}_%Y%m%d_%H%M%S")
     args.recipe = args.recipe or DEFAULT_RECIPE
     args.seed = 0 if args.seed is None else args.seed
+    if args.flat_share and RECIPES[args.recipe][0] != "curriculum":   # before the run's directory exists
+        parser.error(f"--flat-share needs a terrain curriculum; the {args.recipe!r} recipe trains on "
+                     f"{RECIPES[args.recipe][0]!r}")
     lead = rank == 0  # only rank 0 logs, checkpoints and writes the run's files
     if lead:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -330,8 +333,6 @@ def main(argv: list[str] | None = None) -> int:
     torch.manual_seed(seed)
     torch.set_num_threads(args.threads)
     terrain, commands = RECIPES[args.recipe]
-    if args.flat_share and terrain != "curriculum":
-        parser.error(f"--flat-share needs a terrain curriculum; the {args.recipe!r} recipe trains on {terrain!r}")
     env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
                                   seed=seed, device=device, terrain=terrain, commands=commands,
                                   weights=RewardWeights(velocity_scale=args.velocity_scale,

@@ -52,6 +52,7 @@ def test_flat_share_needs_a_terrain_curriculum_and_reaches_it(tmp_path, capsys):
     with pytest.raises(SystemExit):
         train_main([*SMALL, "--iterations", "1", "--flat-share", "0.25", "--runs-dir", str(tmp_path)])
     assert "--flat-share needs a terrain curriculum" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())   # refused before the run's directory was made
     assert train_main([*SMALL, "--iterations", "1", "--recipe", "rough", "--flat-share", "0.25",
                        "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
