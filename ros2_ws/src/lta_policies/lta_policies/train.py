@@ -18,8 +18,9 @@ lta_policies.ppo_config.load_actor) with provenance.json (command, seed, commit,
 rsl_rl prints per-iteration progress (samples/s, collection and update time, reward terms, ETA).
 Ctrl-C or SIGTERM stops a run cleanly: it saves a checkpoint and exports actor.pt. --resume
 continues a run in its own directory from its newest checkpoint and its curricula' state (after a crash, at most one save
-interval is lost); --init-from starts a new run from a checkpoint's networks, normaliser and
-optimiser (fine-tuning after a change of reward or commands), or from deployment weights (a
+interval is lost); --init-from starts a new run from a checkpoint's networks, normaliser,
+optimiser and curricula (fine-tuning after a change of reward or commands, or going back to an
+earlier checkpoint of a run), or from deployment weights (a
 shipped policy such as lta_policies/data/pi_L_bio.pt: actor, normaliser and std; the critic
 starts fresh and learns alone for --critic-warmup iterations first).
 
@@ -351,9 +352,8 @@ def main(argv: list[str] | None = None) -> int:
         if from_weights:
             load_deployed_actor(runner, checkpoint)
         else:
-            infos = runner.load(str(checkpoint), map_location=device)
-            if args.resume:
-                restore_curricula(env, infos, checkpoint)
+            # A fine-tuning from a checkpoint goes on at its terrain levels and command reach too.
+            restore_curricula(env, runner.load(str(checkpoint), map_location=device), checkpoint)
             # The loaded optimiser state carries its own learning rate; the fixed schedule never resets it.
             for group in runner.alg.optimizer.param_groups:
                 group["lr"] = args.learning_rate

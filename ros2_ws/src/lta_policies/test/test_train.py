@@ -213,6 +213,10 @@ def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, caps
     capsys.readouterr()
     assert train_main([*SMALL, "--iterations", "1", "--resume", str(run)]) == 0
     assert "curricula restored: terrain (mean level 5.00), commands (reach 0.80)" in capsys.readouterr().out
+    # A new run from that checkpoint (going back to it, say) starts at its levels and reach too.
+    assert train_main([*SMALL, "--recipe", "robust", "--iterations", "1", "--init-from", str(checkpoint),
+                       "--runs-dir", str(tmp_path / "branch")]) == 0
+    assert "curricula restored: terrain (mean level 5.00), commands (reach 0.80)" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         train_main([*SMALL, "--iterations", "2", "--critic-warmup", "2", "--runs-dir", str(tmp_path)])
 
