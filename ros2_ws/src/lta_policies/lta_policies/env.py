@@ -145,7 +145,7 @@ def locomotion_reward(step: StepRecord, cfg: LocomotionEnvConfig,
         "efficiency": rewards.efficiency(step.jerk, sensor.tau, step.action, step.last_action, w),
         "velocity": rewards.velocity_tracking(v_planar, step.v_cmd, w.velocity_scale),
         "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet_in_yaw_frame(truth), feet_ref,
-                                      w.swing_height_scale),
+                                      w.swing_height_scale, w.swing_height_floor),
         "stability": rewards.stability(
             truth.foot_velocity, ref.contact_ref, truth.base_angular_velocity[:, :2],
             stability_error(truth.gravity_body), truth.base_height - cfg.target_height, sensor.q[:, HIP_JOINTS]),

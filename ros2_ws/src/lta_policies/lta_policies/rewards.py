@@ -40,6 +40,10 @@ class RewardWeights:
     # mismatch. In metres squared alone a foot 9 cm short of the apex costs 0.008, against 1 for
     # one mismatched contact; on rough ground π_L learnt to leave swing feet down (session 7).
     swing_height_scale: float | None = None
+    # Ours, with swing_height_scale only (None: two-sided): the added term pays only a foot below
+    # min(z_ref, this) [m], so a swing foot must clear this much but no gait is asked to jump to
+    # its full apex (pronk's 9 cm apex is a jump of all four feet: flat falls in session 7).
+    swing_height_floor: float | None = None
 
 
 def efficiency(jerk: np.ndarray, tau: np.ndarray, action: np.ndarray, last_action: np.ndarray,
@@ -54,14 +58,17 @@ def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray, scale: float = 1.
     return psi(np.square((v_planar - v_cmd) / scale).sum(-1))
 
 
-def gait_tracking(contact: np.ndarray, contact_ref: np.ndarray, feet: np.ndarray,
-                  feet_ref: np.ndarray, height_scale: float | None = None) -> np.ndarray:
+def gait_tracking(contact: np.ndarray, contact_ref: np.ndarray, feet: np.ndarray, feet_ref: np.ndarray,
+                  height_scale: float | None = None, height_floor: float | None = None) -> np.ndarray:
     """r_f = |c_err| + sum_i ||p_i - p_i_ref||^2; feet (N, 4, 3) in the BGS reference frame.
-    With ``height_scale`` (ours) also + sum_i ((z_i - z_i_ref) / height_scale)^2."""
+    With ``height_scale`` (ours) also + sum_i ((z_i - z_i_ref) / height_scale)^2, or with
+    ``height_floor`` + sum_i (max(min(z_i_ref, height_floor) - z_i, 0) / height_scale)^2."""
     mismatched = (contact != contact_ref).sum(-1)
     r_f = mismatched + np.square(feet - feet_ref).sum((-1, -2))
     if height_scale is not None:
-        r_f = r_f + np.square((feet[..., 2] - feet_ref[..., 2]) / height_scale).sum(-1)
+        z, z_ref = feet[..., 2], feet_ref[..., 2]
+        error = z - z_ref if height_floor is None else np.maximum(np.minimum(z_ref, height_floor) - z, 0.0)
+        r_f = r_f + np.square(error / height_scale).sum(-1)
     return r_f
 
 

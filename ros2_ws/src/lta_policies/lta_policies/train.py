@@ -192,6 +192,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="add the feet's height error divided by M [m], squared, to r_f (ours), so that a "
                              "swing foot left on the ground costs more than its contact mismatch (default: off, "
                              "the paper's r_f)")
+    parser.add_argument("--swing-height-floor", type=float, metavar="Z",
+                        help="with --swing-height-scale: pay only a foot below min(z_ref, Z) [m], one-sided, so "
+                             "swing feet clear Z without every gait being asked to jump to its apex (default: off)")
     parser.add_argument("--flat-share", type=float, default=0.0, metavar="F",
                         help="with a terrain curriculum (recipes rough, robust): the share of robots held on its "
                              "flat band, so that flat ground stays in the training mix (default: 0)")
@@ -289,6 +292,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.swing_height_scale is not None and not (math.isfinite(args.swing_height_scale)
                                                     and args.swing_height_scale > 0.0):
         parser.error(f"--swing-height-scale must be a finite number > 0, got {args.swing_height_scale}")
+    if args.swing_height_floor is not None:
+        if args.swing_height_scale is None:
+            parser.error("--swing-height-floor needs --swing-height-scale (it shapes that term)")
+        if not (math.isfinite(args.swing_height_floor) and args.swing_height_floor > 0.0):
+            parser.error(f"--swing-height-floor must be a finite height > 0 [m], got {args.swing_height_floor}")
     if not (math.isfinite(args.flat_share) and 0.0 <= args.flat_share < 1.0):
         parser.error(f"--flat-share must lie in [0, 1), got {args.flat_share}")
     if not (math.isfinite(args.entropy_coef) and args.entropy_coef >= 0.0):
@@ -337,7 +345,8 @@ def main(argv: list[str] | None = None) -> int:
     env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
                                   seed=seed, device=device, terrain=terrain, commands=commands,
                                   weights=RewardWeights(velocity_scale=args.velocity_scale,
-                                                        swing_height_scale=args.swing_height_scale),
+                                                        swing_height_scale=args.swing_height_scale,
+                                                        swing_height_floor=args.swing_height_floor),
                                   flat_share=args.flat_share)
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
@@ -377,6 +386,7 @@ def main(argv: list[str] | None = None) -> int:
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
         "entropy_coef": args.entropy_coef, "velocity_scale": args.velocity_scale,
         "flat_share": args.flat_share, "swing_height_scale": args.swing_height_scale,
+        "swing_height_floor": args.swing_height_floor,
         "started_at": round(started, 1),
         "end_iteration": None,   # filled in when the session ends; a killed session keeps None
     }

@@ -201,4 +201,10 @@ def test_the_step_record_keeps_a_fall_as_it_ended_and_the_reward_is_a_function_o
     assert (paid["gait"] > plain["gait"]).all()
     for term in ("efficiency", "velocity", "stability"):
         np.testing.assert_array_equal(paid[term], plain[term])
+    # With a floor, the env passes it on (gait_tracking's floor: test_rewards).
+    floored = dataclasses.replace(scaled, weights=dataclasses.replace(scaled.weights, swing_height_floor=0.04))
+    _, paid = locomotion_reward(record, floored, env.dt)
+    z, z_ref = feet_in_yaw_frame(record.truth)[..., 2], record.reference.p_z
+    shortfall = np.maximum(np.minimum(z_ref, 0.04) - z, 0.0)
+    np.testing.assert_allclose(paid["gait"] - plain["gait"], np.square(shortfall / 0.05).sum(-1))
     env.close()

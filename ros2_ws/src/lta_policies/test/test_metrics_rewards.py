@@ -174,6 +174,21 @@ def test_gait_tracking_by_hand():
     np.testing.assert_allclose(rewards.gait_tracking(contact, ref, feet, feet_ref, height_scale=0.1), [2.06, 5.26])
 
 
+def test_the_swing_height_floor_pays_only_a_shortfall_below_min_of_reference_and_floor():
+    contact = np.ones((1, 4), bool)
+    feet_ref = np.zeros((1, 4, 3))
+    feet_ref[0, :, 2] = [0.09, 0.09, 0.05, 0.0]
+    feet = np.zeros((1, 4, 3))
+    feet[0, :, 2] = [0.0, 0.03, 0.08, 0.01]
+    base = 0.09 ** 2 + 0.06 ** 2 + 0.03 ** 2 + 0.01 ** 2       # r_f's own m^2: 0.0127
+    # Targets min(z_ref, 0.05) = 0.05, 0.05, 0.05, 0: shortfalls 0.05, 0.02, 0 (above), 0 (above)
+    floored = rewards.gait_tracking(contact, contact, feet, feet_ref, height_scale=0.05, height_floor=0.05)
+    np.testing.assert_allclose(floored, [base + 1.0 + 0.16])
+    # Two-sided without the floor: (0.09, 0.06, 0.03, 0.01) / 0.05, squared
+    np.testing.assert_allclose(rewards.gait_tracking(contact, contact, feet, feet_ref, height_scale=0.05),
+                               [base + (0.09 ** 2 + 0.06 ** 2 + 0.03 ** 2 + 0.01 ** 2) / 0.0025])
+
+
 def test_stability_by_hand():
     # r_stab = sum over stance feet ||p_dot||^2 + ||omega_xy||^2 - psi(tilt^2) - psi(dz^2) + ||q_hip||^2
     foot_velocity = np.zeros((1, 4, 3))

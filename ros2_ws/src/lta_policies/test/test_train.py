@@ -77,6 +77,18 @@ def test_swing_height_scale_reaches_the_reward_and_the_provenance(tmp_path, caps
     with pytest.raises(SystemExit):
         train_main([*SMALL, "--iterations", "1", "--swing-height-scale", "-1", "--runs-dir", str(tmp_path)])
     assert "--swing-height-scale must be a finite number > 0" in capsys.readouterr().err
+    for bad, message in ((["--swing-height-floor", "0.05"], "--swing-height-floor needs --swing-height-scale"),
+                         (["--swing-height-scale", "0.07", "--swing-height-floor", "nan"],
+                          "--swing-height-floor must be a finite height > 0")):
+        with pytest.raises(SystemExit):
+            train_main([*SMALL, "--iterations", "1", *bad, "--runs-dir", str(tmp_path / "refused")])
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "refused").exists()
+    assert train_main([*SMALL, "--iterations", "1", "--swing-height-scale", "0.07", "--swing-height-floor", "0.05",
+                       "--runs-dir", str(tmp_path / "floor")]) == 0
+    (run,) = (tmp_path / "floor").iterdir()
+    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["swing_height_floor"] == 0.05
+    assert json.loads((run / "config.json").read_text())["env"]["weights"]["swing_height_floor"] == 0.05
 
 
 def test_several_processes_need_a_gpu_each(tmp_path, monkeypatch, capsys):
