@@ -15,7 +15,10 @@ A robot is invalid for ``converge_ticks`` updates after a reset. Non-finite sens
 filter state that turns non-finite or leaves physical bounds, reset that robot alone: it is
 marked invalid, its output holds safe defaults (upright, at rest, nominal height, no contact,
 the finite measurements) and the update's diagnostics name it and the reason. Its next fully
-finite sample starts it again.
+finite sample starts it again. ``in_start_up`` tells the two kinds of invalid apart: converging
+after an episode reset (the robot spawned at rest and the filters run from the episode's first
+finite sample, which π_L may act on, as it does in training), or lost (a failure, or no finite
+sample yet), which it may not.
 """
 
 from __future__ import annotations
@@ -123,13 +126,21 @@ class StateEstimator:
         self.contacts = ContactDetector(num_envs, params.contact)
         self._needs_start = np.ones(num_envs, dtype=bool)
         self._ticks = np.zeros(num_envs, dtype=int)
-        self._clear(self._needs_start)
+        self._episode_start = np.ones(num_envs, dtype=bool)   # no failure since the episode began
+        self.reset()
 
     def reset(self, env_ids: np.ndarray | None = None) -> None:
         """Forget the robots env_ids (all if None); each restarts from its next sample."""
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[slice(None) if env_ids is None else env_ids] = True
         self._clear(mask)
+        self._episode_start[mask] = True
+
+    def in_start_up(self) -> np.ndarray:
+        """(N,) the robots converging after an episode reset, as of the last update: started from
+        the episode's first finite sample, not yet valid, no failure since. False for a valid robot
+        and for a lost one (a failure, or no finite sample yet) until it is valid again."""
+        return self._episode_start & ~self._needs_start & (self._ticks < self.params.converge_ticks)
 
     def update(
         self, sensor: SensorData, contact_prior: np.ndarray | None = None, active: np.ndarray | None = None
@@ -182,7 +193,7 @@ class StateEstimator:
         """Every per-robot array the filters carry from one update to the next."""
         return [(self.attitude, "quaternion"), (self.attitude, "bias"), (self.kf, "x"), (self.kf, "P"),
                 (self.contacts, "contact"), (self.contacts, "stance_ticks"),
-                (self, "_needs_start"), (self, "_ticks")]
+                (self, "_needs_start"), (self, "_ticks"), (self, "_episode_start")]
 
     def _filter(
         self, values: dict[str, np.ndarray], good: np.ndarray, contact_prior: np.ndarray | None
@@ -234,6 +245,7 @@ class StateEstimator:
         self.kf.reset(mask, np.full(self.num_envs, NOMINAL_BASE_HEIGHT))
         self._ticks[mask] = 0
         self._needs_start[mask] = True
+        self._episode_start[mask] = False   # reset() sets it again for a new episode
 
 
 def _sanitise(sensor: SensorData) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:

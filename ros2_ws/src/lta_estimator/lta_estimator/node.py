@@ -5,9 +5,16 @@ reference contacts to the core as a prior for the contact detector. With ``sourc
 ``no_se`` ablation, simulation only) it estimates nothing: each tick's RobotState is the
 simulator's truth (``estimator.truth_state``), built from the bridge's SimGroundTruth and SensorState of that
 tick, on the same ticks and stamps.
+
+RobotState.valid says whether π_L may act on the estimate: true once the core's estimate is
+valid and in the core's start-up window after an episode reset (``in_start_up``: the robot
+spawned at rest, and π_L acts on the converging estimate in training too); false when the
+estimate is lost (a failure, or no finite sample yet) until it has converged again.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 from geometry_msgs.msg import Quaternion
@@ -75,7 +82,7 @@ class EstimatorNode(Node):
             raise NodeConfigError(f"source must be {ESTIMATOR} or {TRUTH}, got {self.source!r}")
         self.core = StateEstimator(1, dt=1.0 / control_rate)
         self.prior: np.ndarray | None = None
-        self.was_valid = False
+        self.was_converged = False
         self.reject = RejectLog(self.get_logger().warning)
 
         self.pub = self.create_publisher(RobotState, topics.ROBOT_STATE, RELIABLE)
@@ -116,11 +123,14 @@ class EstimatorNode(Node):
         state, diagnostics = self.core.update(conversions.sensor_data(msg), contact_prior=self.prior)
         for reason in diagnostics.reasons:
             self.reject(topics.SENSOR_STATE, Problem(reason), "filter reset, estimate invalid until it converges")
-        valid = bool(state.valid[0])
-        if valid != self.was_valid:
-            self.get_logger().info("estimate valid" if valid else "estimate invalid while the filter converges")
-            self.was_valid = valid
-        self.ticks.answer(robot_state_msg(state, msg.header.stamp))
+        converged = bool(state.valid[0])
+        valid = converged or bool(self.core.in_start_up()[0])
+        if converged != self.was_converged:
+            self.get_logger().info("estimate converged" if converged else
+                                   "estimate converging after the reset" if valid else
+                                   "estimate lost: invalid until the filter has converged again")
+            self.was_converged = converged
+        self.ticks.answer(robot_state_msg(dataclasses.replace(state, valid=np.array([valid])), msg.header.stamp))
 
     # --- source:=truth ---------------------------------------------------------------------------
     def on_truth_sensor(self, msg: SensorState) -> None:

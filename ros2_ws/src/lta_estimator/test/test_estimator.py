@@ -157,6 +157,31 @@ def test_reset_marks_robots_invalid_until_converged(motion):
     assert estimate.valid.tolist() == [True, False]
 
 
+def test_the_start_up_window_after_a_reset_is_told_apart_from_a_loss(motion):
+    standing = motion(np.zeros((3, 3)))
+    estimator = StateEstimator(3, DT)
+    converge = EstimatorParams().converge_ticks
+    assert not estimator.in_start_up().any()               # no sample yet: lost, not starting
+    for k in range(converge + 5):
+        sensor, _ = standing.sample(k * DT)
+        if k == 0:
+            sensor.gyro[1, 0] = np.nan                     # robot 1's first sample is bad
+        if k == 10:
+            sensor.q[2, 0] = np.inf                        # robot 2 fails in its window
+        estimate, _ = estimator.update(sensor)
+        starting = estimator.in_start_up()
+        assert not (starting & estimate.valid).any()
+        if k < converge - 1:
+            assert starting[0] and not estimate.valid[0]  # converging from the episode's first sample
+        if k >= 10:
+            assert not starting[2]                        # a failure is a loss until valid again
+        assert not starting[1]                            # a bad first sample too
+    assert estimate.valid[0] and not starting.any()
+    estimator.reset(np.array([1, 2]))                     # a new episode for 1 and 2
+    estimator.update(standing.sample(0.0)[0])
+    assert estimator.in_start_up().tolist() == [False, True, True]
+
+
 def test_a_masked_update_lets_only_the_active_robots_take_the_sample(motion):
     batch = motion([[0.3, 0.0, 0.0], [0.0, 0.2, 0.0], [0.1, 0.0, 0.0]], feet_time=0.25)
     rng = np.random.default_rng(4)

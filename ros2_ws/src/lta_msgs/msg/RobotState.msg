@@ -11,4 +11,6 @@ float64 base_height                     # z_B: base height above the ground unde
 float64[12] tau                         # joint torques [N m]
 bool[4] contact                         # c: estimated foot contact, true = stance
 geometry_msgs/Quaternion orientation    # estimated base orientation, world <- body (yaw unobservable, drifts)
-bool valid                              # false while the filter converges or after a reset
+bool valid                              # false while the estimate is lost (a filter failure, or no finite sample
+                                        # yet) until it has converged again: pi_L must not act on it. True while
+                                        # the filter converges after an episode reset (the robot spawned at rest)

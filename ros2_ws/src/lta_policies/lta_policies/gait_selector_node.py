@@ -11,9 +11,9 @@ Selectors (parameter ``selector``):
   this node's command of the tick, v̇_cmd its step from the tick before (``command_rate``). With
   ``wait_for_gait_reference`` (lockstep) tick t + 1 waits for GaitReference(t), so the gait
   sequence is the env's whatever the message order; without it (real time) the latest choice holds.
-A lost state estimate wins over everything: while RobotState.valid is false after having been
-true in this episode, the selector requests stand (lta_policies.stand_hold). Then a GaitCommand
-on /lta/gait_override wins while set; one with gait AUTO releases it. A command script's gait
+A lost state estimate wins over everything: while RobotState.valid is false, the selector
+requests stand (lta_policies.stand_hold). Then a GaitCommand on /lta/gait_override wins while
+set; one with gait AUTO releases it. A command script's gait
 (lta_msgs/ScriptCommand) comes next. The selector is where the velocity command enters the stack,
 once: GaitCommand carries it on to the scheduler, and GaitReference to π_L.
 """
@@ -35,7 +35,7 @@ from lta_estimator.node import estimated_state
 from lta_policies.commands import RUN_FROUDE, froude_gait, is_still
 from lta_policies.gait_observation import DeployedGaitChoice
 from lta_policies.policy_file import DEFAULT_GAIT_POLICY, load_gait_policy_file
-from lta_policies.stand_hold import StandHold
+from lta_policies.stand_hold import holds_stand
 from lta_core import constants, topics
 from lta_core.ros import conversions
 from lta_core.inputs import Problem, RejectLog, non_finite_problem, stamp_problem
@@ -82,7 +82,6 @@ class GaitSelectorNode(Node):
         self.override: int | None = None
         self.last: int | None = None
         self.reject = RejectLog(self.get_logger().warning)
-        self.stand_hold = StandHold()
         self.pub = self.create_publisher(GaitCommand, topics.GAIT_COMMAND, RELIABLE)
         self.ticks = TickInputs(self, self.reject, 1.0 / control_rate, ("state",),
                                 on_episode=self.new_episode)
@@ -146,7 +145,6 @@ class GaitSelectorNode(Node):
     def new_episode(self) -> None:
         """The bridge was reset: a held tick belongs to the last episode (the override stays)."""
         self.held = self.last = None
-        self.stand_hold.new_episode()
         if self.learned is not None:
             self.learned.new_episode()
 
@@ -191,7 +189,7 @@ class GaitSelectorNode(Node):
             self.get_logger().warning(f"no /cmd_vel for {self.command.TWIST_TIMEOUT_S:g} s: commanding zero velocity")
         self.reported_timeout = timed_out
         v_cmd, scripted = self.command.at(msg.header.stamp, self.command_mode.scripted)
-        hold_stand = self.stand_hold.update(msg.valid)
+        hold_stand = holds_stand(msg.valid)
         gait, source = self.choose(v_cmd, scripted, hold_stand)
         if self.learned is not None:
             self.learned.answered(tick, estimated_state(msg).vector()[0], v_cmd, gait)

@@ -5,7 +5,8 @@ the RobotState of the same stamp and stamped with it, so the lockstep bridge can
 its tick. The velocity command is the one the scheduler built the reference for (it travels in
 GaitReference), so π_L and the scheduler never disagree about it. The observation and the action
 mapping are ``lta_policies.observation``'s, the same functions the training env uses. While the
-state estimate is lost (lta_policies.stand_hold), the node holds the nominal stand pose instead.
+state estimate is lost (RobotState.valid false: lta_policies.stand_hold), the node holds the
+nominal stand pose instead.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from lta_policies import SHIPPED_LOCOMOTION_POLICY
 from lta_bgs.validation import gait_reference_problem
 from lta_policies.observation import joint_targets, locomotion_observation, non_finite_terms
 from lta_policies.policy_file import DEFAULT_VARIANT, load_policy
-from lta_policies.stand_hold import StandHold
+from lta_policies.stand_hold import holds_stand
 from lta_core import constants, topics
 from lta_core.ros import conversions
 from lta_core.inputs import Problem, RejectLog, robot_state_problem
@@ -48,13 +49,11 @@ class LocomotionPolicyNode(Node):
         except ValueError as error:
             raise NodeConfigError(str(error)) from error
         self.reject = RejectLog(self.get_logger().warning)
-        self.stand_hold = StandHold()
         self.holding = False
         self.pub = self.create_publisher(JointCommand, topics.JOINT_COMMAND, RELIABLE)
         # A re-offered tick is answered again when its GaitReference, the later of the two, comes back.
         self.ticks = TickInputs(self, self.reject, 1.0 / control_rate,
-                                ("state", "reference"), replay_on="reference",
-                                on_episode=self.stand_hold.new_episode)
+                                ("state", "reference"), replay_on="reference")
         self.create_subscription(RobotState, topics.ROBOT_STATE, self.on_state, RELIABLE)
         self.create_subscription(GaitReference, topics.GAIT_REFERENCE, self.on_reference, RELIABLE)
         self.get_logger().info(f"π_L ({self.variant}) from {path}")
@@ -80,7 +79,7 @@ class LocomotionPolicyNode(Node):
             if problem:
                 self.reject(topic, problem, "damping this tick")
                 return damping_command(t)
-        hold = self.stand_hold.update(state.valid)
+        hold = holds_stand(state.valid)
         if hold != self.holding:
             self.holding = hold
             if hold:

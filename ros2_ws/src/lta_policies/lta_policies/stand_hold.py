@@ -1,26 +1,16 @@
-"""When the stack holds stand instead of walking on: the state estimate was valid in this episode
-and is not now (the estimator lost it: non-finite sensors, a divergence, and it restarts itself).
+"""When the stack holds stand instead of walking on: while RobotState.valid is false.
 
-The estimator's start-up window after a reset is not a loss: the estimate is invalid for its
-first ticks in every training episode too, and π_L learnt to act on the converging estimate
-there, so holding stand then would make the stack differ from the env that trained it (and a
-hold there makes the shipped π_L fall: docs/design.md, "Tried in session 8"). While a lost
-estimate lasts, the gait selector requests stand and π_L's node holds the nominal stand pose;
-both follow this one rule. Pure; one instance per node, reset with each episode.
+The estimator node sets it false when its estimate is lost (non-finite sensors or a divergence,
+until the filter has converged again, or no finite sample yet, a robot whose sensors are bad from
+the first tick included). The start-up window after an episode reset is valid: the robot spawned
+at rest, the filters run from the episode's first sample, and π_L acts on that converging
+estimate in every training episode too (lta_estimator.node). While it lasts, the gait selector
+requests stand and π_L's node holds the nominal stand pose; both follow this one rule. Pure.
 """
 
 from __future__ import annotations
 
 
-class StandHold:
-    def __init__(self) -> None:
-        self.seen_valid = False
-
-    def new_episode(self) -> None:
-        self.seen_valid = False
-
-    def update(self, valid: bool) -> bool:
-        """This tick's RobotState.valid in; whether to hold stand on this tick out."""
-        hold = self.seen_valid and not valid
-        self.seen_valid = self.seen_valid or bool(valid)
-        return hold
+def holds_stand(valid: bool) -> bool:
+    """This tick's RobotState.valid in; whether to hold stand on this tick out."""
+    return not valid

@@ -103,17 +103,6 @@ def test_selector_rejects_bad_commands_and_times_out_to_zero(monkeypatch):
         assert got[1].gait == STAND and list(got[1].velocity_command) == [0.0, 0.0, 0.0]
 
 
-def test_stand_hold_follows_a_lost_estimate_not_the_start_up_window():
-    from lta_policies.stand_hold import StandHold
-
-    hold = StandHold()
-    # Converging after a reset (as in every training episode), valid, lost, back, lost again.
-    valid = [False, False, True, True, False, False, True, False]
-    assert [hold.update(v) for v in valid] == [False, False, False, False, True, True, False, True]
-    hold.new_episode()
-    assert hold.update(False) is False
-
-
 def test_a_lost_estimate_makes_the_stack_hold_stand():
     """Selector: stand wins over the rule and an override. π_L: the nominal stand pose, stiff."""
     def state(k: int, valid: bool) -> RobotState:
@@ -121,7 +110,7 @@ def test_a_lost_estimate_makes_the_stack_hold_stand():
         msg.valid = valid
         return msg
 
-    pattern = [False, True, True, False, False, True]   # start-up, walking, lost, back
+    pattern = [False, True, True, False, False, True]   # no finite sample yet, walking, lost, back
     with in_process(GaitSelectorNode) as (executor, probe, selector):
         got, pub_state, pub_override, pub_cmd, pub_clock = wire(
             executor, probe, RELIABLE, (GaitCommand, "/lta/gait_command"), (RobotState, "/lta/robot_state"),
@@ -133,7 +122,7 @@ def test_a_lost_estimate_makes_the_stack_hold_stand():
             offer(executor, pub_clock, k, selector)
             pub_state.publish(state(k, valid))
             spin_until(executor, lambda: len(got) > k)
-        assert [g.gait for g in got] == [BOUND, BOUND, BOUND, STAND, STAND, BOUND]
+        assert [g.gait for g in got] == [STAND, BOUND, BOUND, STAND, STAND, BOUND]
     with in_process(LocomotionPolicyNode) as (executor, probe, policy):
         commands, pub_state, pub_ref, pub_clock = wire(
             executor, probe, RELIABLE, (JointCommand, "/lta/joint_command"), (RobotState, "/lta/robot_state"),
@@ -147,4 +136,4 @@ def test_a_lost_estimate_makes_the_stack_hold_stand():
             spin_until(executor, lambda: len(commands) > k)
         held = [np.array_equal(c.position, constants.NOMINAL_Q) and c.kp == constants.KP
                 for c in commands]
-        assert held == [False, False, False, True, True, False]   # π_L's own action otherwise
+        assert held == [True, False, False, True, True, False]   # π_L's own action otherwise
