@@ -65,7 +65,7 @@ def spin_until(node, predicate, timeout: float = 20.0) -> None:
         rclpy.spin_once(node, timeout_sec=0.01)
 
 
-def lockstep_run(ros_node, ticks: int) -> list[np.ndarray]:
+def lockstep_run(ros_node, ticks: int) -> dict[float, np.ndarray]:
     """Answer every tick with the stand command; collect the base states, one per tick.
 
     A tick the bridge re-offers (its heartbeat, when an answer is slow) arrives twice: ticks are
@@ -95,13 +95,16 @@ def lockstep_run(ros_node, ticks: int) -> list[np.ndarray]:
             ros_node.destroy_subscription(s)
     stamps = sorted(sensors)[: ticks + 1]
     assert np.allclose(np.diff(stamps), constants.CONTROL_DT), "one control period per command"
-    return [truths[t] for t in sorted(truths)[: ticks + 1]]
+    return truths
 
 
 def test_lockstep_is_deterministic_and_advances_once_per_command(ros_node):
-    first = lockstep_run(ros_node, 60)
-    second = lockstep_run(ros_node, 60)
-    assert np.array_equal(np.stack(first), np.stack(second))
+    first, second = lockstep_run(ros_node, 60), lockstep_run(ros_node, 60)
+    # Matched by stamp: a subscriber that joins late (discovery, on a loaded machine) misses a
+    # first tick's ground truth in one run but not in the other.
+    common = sorted(set(first) & set(second))[:60]
+    assert len(common) == 60
+    assert np.array_equal(np.stack([first[t] for t in common]), np.stack([second[t] for t in common]))
 
 
 def in_damping(bridge: Bridge) -> bool:
