@@ -40,19 +40,17 @@ def forward_kinematics(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     z = -THIGH_LENGTH * c1 - CALF_LENGTH * c12
     d = _OFFSET_Y
 
-    pos = np.stack([x, c0 * d - s0 * z, s0 * d + c0 * z], axis=-1) + HIP_POSITIONS
+    # Element by element into preallocated arrays (nested np.stack is per-call overhead on one robot).
+    pos = np.empty(x.shape + (3,))
+    pos[..., 0], pos[..., 1], pos[..., 2] = x, c0 * d - s0 * z, s0 * d + c0 * z
+    pos += HIP_POSITIONS
 
     dx1, dz1 = -THIGH_LENGTH * c1 - CALF_LENGTH * c12, THIGH_LENGTH * s1 + CALF_LENGTH * s12
     dx2, dz2 = -CALF_LENGTH * c12, CALF_LENGTH * s12
-    zeros = np.zeros_like(x)
-    jac = np.stack(
-        [
-            np.stack([zeros, dx1, dx2], axis=-1),
-            np.stack([-s0 * d - c0 * z, -s0 * dz1, -s0 * dz2], axis=-1),
-            np.stack([c0 * d - s0 * z, c0 * dz1, c0 * dz2], axis=-1),
-        ],
-        axis=-2,
-    )
+    jac = np.empty(x.shape + (3, 3))
+    jac[..., 0, 0], jac[..., 0, 1], jac[..., 0, 2] = 0.0, dx1, dx2
+    jac[..., 1, 0], jac[..., 1, 1], jac[..., 1, 2] = -s0 * d - c0 * z, -s0 * dz1, -s0 * dz2
+    jac[..., 2, 0], jac[..., 2, 1], jac[..., 2, 2] = c0 * d - s0 * z, c0 * dz1, c0 * dz2
     return pos, jac
 
 
