@@ -105,7 +105,7 @@ def joint_command_problem(msg) -> Problem | None:
 def robot_state_problem(msg) -> Problem | None:
     """RobotState: every number finite. Nothing narrower: the estimator's own estimate may leave
     any band (its height goes negative in a fall) and training gave π_L the same; ``valid`` is the
-    estimator's word on convergence, and π_L acts while it converges, as in training."""
+    estimator's word on whether π_L may act on it (lta_policies.stand_hold)."""
     o = msg.orientation
     return non_finite_problem(
         gravity_body=msg.gravity_body, q=msg.q, omega_body=msg.omega_body, q_dot=msg.q_dot,
