@@ -6,8 +6,8 @@ reference contacts to the core as a prior for the contact detector. With ``sourc
 simulator's truth (``estimator.truth_state``), built from the bridge's SimGroundTruth and SensorState of that
 tick, on the same ticks and stamps.
 
-RobotState.valid says whether π_L may act on the estimate: true once the core's estimate is
-valid and in the core's start-up window after an episode reset (``in_start_up``: the robot
+RobotState.valid says whether π_L may act on the estimate: true when the core's estimate is
+valid, and through the core's start-up window after an episode reset (``in_start_up``: the robot
 spawned at rest, and π_L acts on the converging estimate in training too); false when the
 estimate is lost (a failure, or no finite sample yet) until it has converged again.
 """
