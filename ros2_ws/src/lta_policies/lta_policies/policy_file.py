@@ -119,11 +119,10 @@ def partner_mismatch(gait_policy: Path, locomotion_policy: Path) -> str | None:
     """Why π_G ``gait_policy`` may not suit π_L ``locomotion_policy``: its record (``ship``'s
     .json) names the π_L it was trained with, by sha256, and that is another file. None when
     they match or the π_G has no record to tell."""
-    sidecar = gait_policy.with_suffix(".json")
     try:
-        trained_with = json.loads(sidecar.read_text()).get("locomotion_policy", {})
-    except (OSError, ValueError, AttributeError):
-        return None   # load_gait_policy_file reports a damaged record
+        trained_with = read_record(gait_policy.with_suffix(".json")).get("locomotion_policy", {})
+    except ValueError:
+        return None   # no record, or a damaged one (load_gait_policy_file reports that)
     sha = trained_with.get("sha256") if isinstance(trained_with, dict) else None
     if not sha:
         return None
