@@ -204,6 +204,8 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
             "wait_for_command_script": "script" in names,
             # Lockstep never runs ahead of the recording (docs/reliability.md).
             "wait_for_recorder": "recorder" in names,
+            # The no_se estimator answers from the ground truth: it must come with SensorState.
+            "truth_for_control": args.variant == "no_se",
         }
     if name == "estimator":
         # The no_se π_L was trained on simulator truth, not the estimate: the estimator passes truth on.

@@ -29,6 +29,8 @@ def test_the_policy_s_variant_chooses_the_policy_and_estimator_parameters(tmp_pa
         args.variant = variant
         assert run.node_parameters("policy", args, None, names)["variant"] == variant
         assert run.node_parameters("estimator", args, None, names) == {"control_rate": 100.0, **estimator}
+        # The ground truth drives the no_se estimator: the bridge sends it with the sensors.
+        assert run.node_parameters("bridge", args, None, names)["truth_for_control"] == (variant == "no_se")
     args = parser.parse_args(["sim"])        # the shipped π_L: the nodes' defaults (bio, the estimator)
     assert run.check_input_files(args, names, parser) is None
     args.variant = None

@@ -87,7 +87,8 @@ class EstimatorNode(Node):
 
         self.pub = self.create_publisher(RobotState, topics.ROBOT_STATE, RELIABLE)
         if self.source == TRUTH:
-            # A re-offered tick is answered again on its SensorState, which the bridge sends last.
+            # A re-offered tick is answered again on its SensorState, which the bridge sends after
+            # the ground truth in this mode (its truth_for_control, set by lta_bringup.run).
             self.ticks = TickInputs(self, self.reject, 1.0 / control_rate, ("truth", "sensor"), replay_on="sensor")
             self.create_subscription(SensorState, topics.SENSOR_STATE, self.on_truth_sensor, RELIABLE)
             self.create_subscription(SimGroundTruth, topics.GROUND_TRUTH, self.on_truth, RELIABLE)

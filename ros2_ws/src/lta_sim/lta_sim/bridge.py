@@ -74,11 +74,15 @@ class BridgeCore:
     construction: the shell offers tick 0 then."""
 
     def __init__(self, backend: Backend, config: BridgeConfig, clock: Callable[[], float] = time.monotonic,
-                 may_step: Callable[[], bool] = lambda: True) -> None:
+                 may_step: Callable[[], bool] = lambda: True,
+                 before_step: Callable[[], None] = lambda: None) -> None:
         """``may_step()``: one more lockstep condition, asked before every lockstep step (a command
         or the stand pose); while False the tick waits, its command pending, until ``retry`` or
-        the timer finds it True (``lta_bringup.recorded_bridge`` waits for the recorder so)."""
+        the timer finds it True (``lta_bringup.recorded_bridge`` waits for the recorder so).
+        ``before_step()`` is called before every step, while the offered tick is still current
+        (the shell sends what it held back of that tick)."""
         self.backend, self.config, self.clock, self.may_step = backend, config, clock, may_step
+        self.before_step = before_step
         self.dt = backend.control_dt
         self.scripted = config.wait_for_script   # the script drives until the player says teleop
         self.ticks = self.missed = 0
@@ -227,6 +231,7 @@ class BridgeCore:
 
     def _advance(self, targets: JointTargets, lines: list[tuple[str, str]] = ()) -> Output:
         """One control period towards ``targets``; then the tick reached is offered."""
+        self.before_step()
         self.pending = None
         self.ticks += 1
         self.sensor, self.truth = self.backend.step(

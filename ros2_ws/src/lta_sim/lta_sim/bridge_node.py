@@ -1,8 +1,9 @@
 """The bridge node: the robot behind the topics a real A1 would have (ROS shell of ``lta_sim.bridge``).
 
-Publishes /clock, SimGroundTruth, sensor_msgs/Imu, sensor_msgs/JointState and SensorState (sigma)
-at every tick it offers; applies JointCommand (q*, Kp, Kd), clipped to the joint limits and the
-gain range (``lta_core.inputs.read_joint_command``); ``/lta/sim/reset`` re-spawns the robot. When
+Publishes /clock and SensorState (sigma) at every tick it offers, and that tick's SimGroundTruth,
+sensor_msgs/Imu and sensor_msgs/JointState once the tick is answered or before the next step;
+applies JointCommand (q*, Kp, Kd), clipped to the joint limits and the gain range
+(``lta_core.inputs.read_joint_command``); ``/lta/sim/reset`` re-spawns the robot. When
 to step and towards what (lockstep, real time, watchdog, stand pose) is ``BridgeCore``'s to
 decide; the backend is built by ``make_backend`` from the node's parameters (MuJoCo by default,
 injected in tests). Decisions: docs/backend.md, docs/design.md ("Bridge node").
@@ -68,6 +69,10 @@ class BridgeNode(Node):
         # the next tick's command (lta_core.ros.conversions.VelocityCommand): a run is then reproducible
         # however late the script player starts or however busy the machine is.
         wait_for_script = bool(self.declare_parameter("wait_for_command_script", False).value)
+        # The tools' topics (ground truth, Imu, JointState) go out after the tick's answer, so that
+        # the controllers' tick waits for none of them; unless a controller reads the ground truth
+        # (the no_se ablation's estimator), which then goes out with SensorState.
+        self.truth_for_control = bool(self.declare_parameter("truth_for_control", False).value)
         try:
             config = BridgeConfig(mode=mode, speed=speed, watchdog_timeout=watchdog_timeout,
                                   stand_without_commands=stand_without_commands, wait_for_script=wait_for_script,
@@ -79,7 +84,9 @@ class BridgeNode(Node):
             raise NodeConfigError(str(error)) from error
         if viewer and not isinstance(backend, Viewable):
             raise NodeConfigError(f"a {type(backend).__name__} cannot be shown in the viewer")
-        self.core = BridgeCore(backend, config, may_step=self.may_step)
+        self.tools_due: tuple | None = None    # (tick key, t, sensor, truth, episode), not yet sent
+        self.tools_key: tuple | None = None    # the (episode, tick) whose tools were held back last
+        self.core = BridgeCore(backend, config, may_step=self.may_step, before_step=self.publish_tools)
         self.reject = RejectLog(self.get_logger().warning)
 
         self.pub_sensor = self.create_publisher(SensorState, topics.SENSOR_STATE, RELIABLE)
@@ -136,7 +143,10 @@ class BridgeNode(Node):
             return
         for problem in problems:
             self.reject(topics.JOINT_COMMAND, problem, "applied clipped", source=self.command_sources, verb="clipped")
-        self.emit(self.core.on_command(conversions.seconds(msg.header.stamp), targets))
+        stamp = conversions.seconds(msg.header.stamp)
+        self.emit(self.core.on_command(stamp, targets))
+        if self.tools_due is not None and self.tools_due[0][1] == round(stamp / self.core.dt):
+            self.publish_tools()  # its tick is answered (real time; a lockstep step sent them already)
 
     def command_sources(self) -> str:
         return publishers_of(self, topics.JOINT_COMMAND)
@@ -176,20 +186,37 @@ class BridgeNode(Node):
             self.publish()
 
     def publish(self) -> None:
+        """Offer the current tick: /clock, then SensorState, whose arrival starts the controllers'
+        tick; its tools' topics are held back (``publish_tools``), once per tick. With
+        ``truth_for_control`` they go out before SensorState instead, on every offer."""
         if self.viewer is not None:
             self.viewer.sync()
         core = self.core
         t = core.sim_time
+        key = (core.episode, round(t / core.dt))
+        if self.tools_due is not None and self.tools_due[0] != key:
+            self.publish_tools()  # an earlier tick's, never answered nor stepped from (a reset)
         clock = Clock()
         clock.clock = conversions.stamp(t)
         self.pub_clock.publish(clock)
-        self.pub_truth.publish(conversions.ground_truth_msg(core.truth, t, core.config.terrain, core.episode))
-        self.pub_imu.publish(conversions.imu_msg(core.sensor, t))
-        self.pub_joints.publish(conversions.joint_state_msg(core.sensor, t))
-        # SensorState last: in lockstep its arrival starts the next tick of the controllers.
+        if key != self.tools_key or self.truth_for_control:  # a late estimator needs the re-offer
+            self.tools_key, self.tools_due = key, (key, t, core.sensor, core.truth, core.episode)
+            if self.truth_for_control:
+                self.publish_tools()  # before SensorState, on which the no_se estimator answers
         self.pub_sensor.publish(conversions.sensor_state_msg(core.sensor, t))
 
+    def publish_tools(self) -> None:
+        """The held-back tick's ground truth, Imu and JointState, if any is due."""
+        if self.tools_due is None:
+            return
+        _, t, sensor, truth, episode = self.tools_due
+        self.tools_due = None
+        self.pub_truth.publish(conversions.ground_truth_msg(truth, t, self.core.config.terrain, episode))
+        self.pub_imu.publish(conversions.imu_msg(sensor, t))
+        self.pub_joints.publish(conversions.joint_state_msg(sensor, t))
+
     def close(self) -> None:
+        self.publish_tools()
         if self.viewer is not None:
             self.viewer.close()
         print(self.core.report(), flush=True)

@@ -232,3 +232,49 @@ def test_bad_parameters_fail_at_start_with_one_line(params, needle):
     assert bridge.proc.returncode == 2
     errors = [line for line in bridge.lines if line.startswith("error:")]
     assert len(errors) == 1 and needle in errors[0], bridge.lines
+
+
+def held_back_run(params: list[str], command: bool):
+    """A bridge on a FakeBackend offering tick 0 (re-offered by its heartbeat for 1.1 s), then,
+    with ``command``, the answer to tick 0; returns (bridge, stamps of the SensorStates, of the
+    ground truths, of the Imus) seen by the probe."""
+    from sensor_msgs.msg import Imu
+
+    from lta_sim.bridge_node import BridgeNode
+
+    make = partial(BridgeNode, make_backend=lambda *parameters: FakeBackend(),
+                   cli_args=["--ros-args", *sum((["-p", p] for p in params), [])])
+    with in_process(make) as (executor, probe, bridge):
+        sensors, pub = wire(executor, probe, RELIABLE, (SensorState, "/lta/sensor_state"),
+                            (JointCommand, "/lta/joint_command"))
+        truths, imus = [], []
+        probe.create_subscription(SimGroundTruth, "/lta/sim/ground_truth", truths.append, RELIABLE)
+        probe.create_subscription(Imu, "/lta/imu", imus.append, RELIABLE)
+        deadline = time.monotonic() + 1.1
+        spin_executor_until(executor, lambda: time.monotonic() > deadline)
+        if command:
+            pub.publish(conversions.joint_command_msg(constants.NOMINAL_Q, constants.KP, constants.KD, 0.0))
+            spin_executor_until(executor, lambda: truths and imus)
+        stamps = [[conversions.seconds(m.header.stamp) for m in received] for received in (sensors, truths, imus)]
+        return bridge.sim_time, *stamps
+
+
+def test_tools_topics_wait_for_the_ticks_answer_and_go_out_once():
+    # speed 0.01: the answer to tick 0 is in, the step waits 1 s for the speed timer.
+    sim_time, sensors, truths, imus = held_back_run(["speed:=0.01"], command=True)
+    assert sim_time == 0.0 and sensors.count(0.0) >= 2, "tick 0 offered and re-offered, not stepped from"
+    assert truths == [0.0] and imus == [0.0], "sent on the answer, once for all the re-offers"
+
+
+def test_tools_topics_go_out_before_the_next_step():
+    sim_time, sensors, truths, imus = held_back_run(["speed:=0.0"], command=True)
+    assert sim_time == pytest.approx(constants.CONTROL_DT) and 0.0 in sensors
+    assert truths[:1] == [0.0] and imus[:1] == [0.0]
+
+
+def test_a_controller_that_reads_the_ground_truth_gets_it_with_the_sensors():
+    # Tick 0 goes out before the probe is matched: only re-offers arrive, each with its truth.
+    _, sensors, truths, imus = held_back_run(["speed:=0.0", "truth_for_control:=true"], command=False)
+    assert sensors.count(0.0) >= 2 and truths.count(0.0) == sensors.count(0.0)
+    _, sensors, truths, imus = held_back_run(["speed:=0.0"], command=False)
+    assert sensors.count(0.0) >= 2 and truths == [] and imus == []
