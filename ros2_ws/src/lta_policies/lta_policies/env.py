@@ -234,10 +234,14 @@ class LocomotionEnv:
         widen = self._widen_commands
         if len(done_ids) and (self.curriculum is not None or widen is not None):
             means = self._episode_means(done)
+            # The command range is judged on flat ground: the rough bands' errors are the terrain
+            # curriculum's to judge, and counted here they held the reach at its start (session 9).
+            on_flat = (self.curriculum.levels[done_ids] == 0 if self.curriculum is not None
+                       else np.ones(len(done_ids), dtype=bool))
             if self.curriculum is not None:
                 self.curriculum.update(done_ids, fallen[done_ids], means["velocity_error"], means["contact_error"])
             if widen is not None:
-                widen(means["velocity_error"])
+                widen(means["velocity_error"][on_flat])
         log = self._episode_log(done, fallen)
         # Resets change the env's arrays in place; the record keeps the tick as it ended.
         self.last_step = copy.deepcopy(record) if len(done_ids) else record

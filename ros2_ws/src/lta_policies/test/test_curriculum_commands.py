@@ -182,6 +182,17 @@ def test_the_env_widens_the_robust_ranges_and_logs_the_reach():
     assert "/episode/command_reach" not in extras["log"]     # Table 4's ranges stay fixed
 
 
+def test_on_a_terrain_curriculum_only_the_flat_band_judges_the_command_range():
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=4, threads=1, episode_seconds=0.05, commands=WIDE_COMMANDS,
+                                            terrain="curriculum", flat_share=0.5))
+    env.curriculum.levels[:] = [0, 0, 0, NUM_LEVELS - 1]   # robots 0, 1 held flat, 2 climbed back down
+    judged = []
+    env._widen_commands = judged.append
+    for _ in range(env.max_episode_length):
+        env.step(torch.zeros(4, 12))
+    assert len(judged) == 1 and len(judged[0]) == 3   # the robot on the top band is not judged
+
+
 def test_command_ranges_are_checked():
     with pytest.raises(ValueError, match="one per gait"):
         CommandConfig(vx_max_by_gait=(1.0,) * 3, vy_max_by_gait=(0.0,) * 3)
