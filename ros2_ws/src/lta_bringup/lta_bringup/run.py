@@ -306,7 +306,8 @@ def check_input_files(args: argparse.Namespace, names: list[str],
 
 def command_limits(policy: Path, parser: argparse.ArgumentParser) -> tuple[float, float, float] | None:
     """The /cmd_vel limits for π_L ``policy``: the command range of the recipe its record says it
-    was trained with (issue 16), so the scheduler never asks it for what it has not learnt. None
+    was trained with, as far as its command curriculum had widened it (issue 16), so the scheduler
+    never asks it for what it has not learnt. None
     (the scheduler's own limits) when the policy has no record beside it."""
     from lta_bgs.scheduler import BGSParams
     from lta_policies.recipes import command_limits as recipe_limits, trained_recipe
@@ -319,10 +320,10 @@ def command_limits(policy: Path, parser: argparse.ArgumentParser) -> tuple[float
         print(f"[run] warning: no training record beside {policy} (a .json or provenance.json); /cmd_vel "
               f"keeps the scheduler's limits {BGSParams().max_command}", flush=True)
         return None
-    recipe, record = found
-    limits = recipe_limits(recipe)
+    limits = recipe_limits(found.recipe, found.reach)
+    reach = f" at reach {found.reach:.2f} of its ranges" if found.reach < 1.0 else ""
     print(f"[run] /cmd_vel limits |v_x| {limits[0]:g} m/s, |v_y| {limits[1]:g} m/s, |ω_z| {limits[2]:g} rad/s: "
-          f"the commands π_L was trained on ({record.name}, recipe {recipe})", flush=True)
+          f"the commands π_L was trained on ({found.record.name}, recipe {found.recipe}{reach})", flush=True)
     return limits
 
 

@@ -128,6 +128,10 @@ def test_cmd_vel_limits_come_from_the_policys_training_record(tmp_path, capsys):
     policy.with_suffix(".json").write_text(json.dumps({"stages": [{"recipe": "robust"}]}))
     assert command_limits(policy, parser) == (2.5, 0.5, 1.0)
     assert "|v_y| 0.5 m/s" in capsys.readouterr().out
+    # Shipped part-way through its command curriculum: only the ranges it had reached.
+    policy.with_suffix(".json").write_text(json.dumps({"stages": [{"recipe": "robust", "command_reach": 0.8}]}))
+    assert command_limits(policy, parser) == (2.0, 0.4, 1.0)
+    assert "recipe robust at reach 0.80 of its ranges" in capsys.readouterr().out
     args = parser.parse_args(["sim"])
     args.command_limits = (1.5, 0.0, 1.0)
     assert node_parameters("bgs", args, None, ["bgs", "selector"])["max_command"] == [1.5, 0.0, 1.0]

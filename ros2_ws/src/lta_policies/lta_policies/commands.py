@@ -87,13 +87,17 @@ class CommandConfig:
         if not 0.0 < self.initial_reach <= 1.0:
             raise ValueError(f"initial_reach must lie in (0, 1], got {self.initial_reach}")
 
-    def limits(self) -> tuple[float, float, float]:
+    def limits(self, reach: float = 1.0) -> tuple[float, float, float]:
         """The largest |v_x|, |v_y| [m/s] and |omega_z| [rad/s] a command drawn from this config can
-        ask for (at full reach): the range a policy trained on it knows."""
+        ask for at ``reach`` of the per-gait ranges (the command curriculum's; ω_z is absolute):
+        the range a policy trained on it knows."""
+        if not 0.0 < reach <= 1.0:
+            raise ValueError(f"reach must lie in (0, 1], got {reach}")
         if self.vx_max_by_gait is None:
             vx, vy = max(abs(v) for v in self.vx_range), 0.0
         else:
-            vx, vy = max(self.vx_max_by_gait), (max(self.vy_max_by_gait) if self.lateral_share > 0 else 0.0)
+            vx = reach * max(self.vx_max_by_gait)
+            vy = reach * max(self.vy_max_by_gait) if self.lateral_share > 0 else 0.0
         return float(vx), float(vy), float(max(abs(w) for w in self.yaw_rate_range))
 
 

@@ -264,6 +264,11 @@ class LocomotionEnv:
         return (self.observations, torch.as_tensor(reward, dtype=torch.float32, device=self.device),
                 torch.as_tensor(done, device=self.device), extras)
 
+    @property
+    def command_reach(self) -> float | None:
+        """How far the command curriculum has widened the per-gait ranges; None without one."""
+        return float(self.commands.reach) if self._widen_commands is not None else None
+
     def curriculum_state(self) -> dict:
         """The terrain levels and command reach, saved with a checkpoint so that a resumed run
         goes on where it stood (empty without curricula)."""

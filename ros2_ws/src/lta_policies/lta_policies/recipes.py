@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import NamedTuple
 
 from lta_policies.commands import WIDE_COMMANDS, CommandConfig
 
@@ -34,26 +35,53 @@ def read_record(path: Path) -> dict:
     return data
 
 
-def trained_recipe(policy: Path) -> tuple[str, Path] | None:
-    """The recipe ``policy`` was last trained with, and the record that says so: the shipped
-    record beside deployment weights (``<name>.json``, its last stage) or the run's
-    ``provenance.json`` beside a checkpoint or a run's actor.pt (its last session). None when
-    neither is there; ValueError in one line for a record that cannot be read."""
+class TrainedRecipe(NamedTuple):
+    """What a policy's record says of its training commands: the recipe, the record that says so,
+    and how far the command curriculum had widened the recipe's ranges (1: all of them)."""
+    recipe: str
+    record: Path
+    reach: float = 1.0
+
+
+def checkpoint_reach(checkpoint: Path) -> float | None:
+    """The command reach a training checkpoint (model_<it>.pt) saved with its curricula; None
+    when it has none (no command curriculum) or cannot be read."""
+    import torch
+
+    try:
+        infos = torch.load(checkpoint, map_location="cpu", weights_only=True).get("infos") or {}
+        return float(infos["curricula"]["commands"]["reach"])
+    except (OSError, RuntimeError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def trained_recipe(policy: Path) -> TrainedRecipe | None:
+    """The recipe ``policy`` was last trained with, the record that says so and the command reach:
+    the shipped record beside deployment weights (``<name>.json``, its last stage) or the run's
+    ``provenance.json`` beside a checkpoint or a run's actor.pt (its last session; a checkpoint's
+    own saved reach first). None when neither record is there; ValueError in one line for a
+    record that cannot be read."""
     for record, key in ((policy.with_suffix(".json"), "stages"), (policy.parent / "provenance.json", "sessions")):
         if not record.is_file():
             continue
         data = read_record(record)
         try:
             entries = data[key]
-            recipe = entries[-1].get("recipe", DEFAULT_RECIPE) if entries else DEFAULT_RECIPE
-        except (KeyError, TypeError, AttributeError) as error:
+            last = entries[-1] if entries else {}
+            recipe = last.get("recipe", DEFAULT_RECIPE)
+            reach = float(last.get("command_reach", 1.0))
+        except (KeyError, TypeError, AttributeError, ValueError) as error:
             raise ValueError(f"{record} is not a training record ({type(error).__name__}: {error})") from None
         if recipe not in RECIPES:
             raise ValueError(f"{record}: unknown recipe {recipe!r}; known: {', '.join(RECIPES)}")
-        return recipe, record
+        if key == "sessions" and policy.name.startswith("model_") and policy.is_file():
+            reach = checkpoint_reach(policy) or reach
+        if not 0.0 < reach <= 1.0:
+            raise ValueError(f"{record}: command_reach must lie in (0, 1], got {reach}")
+        return TrainedRecipe(recipe, record, reach)
     return None
 
 
-def command_limits(recipe: str) -> tuple[float, float, float]:
-    """(|v_x|, |v_y|, |omega_z|) limits of the commands ``recipe`` trains over."""
-    return RECIPES[recipe][1].limits()
+def command_limits(recipe: str, reach: float = 1.0) -> tuple[float, float, float]:
+    """(|v_x|, |v_y|, |omega_z|) limits of the commands ``recipe`` trains over at ``reach``."""
+    return RECIPES[recipe][1].limits(reach)

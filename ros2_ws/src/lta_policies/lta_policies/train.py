@@ -408,7 +408,9 @@ def main(argv: list[str] | None = None) -> int:
 
     physics_share = env.timing["physics"] / max(sum(env.timing.values()), 1e-9)
     session.update({**session_totals(runner, start_iteration, samples_per_iteration, wall),
-                    "env_physics_share": round(physics_share, 3)})
+                    "env_physics_share": round(physics_share, 3),
+                    # The commands this policy knows: `run` sets its /cmd_vel limits from them.
+                    **({"command_reach": env.command_reach} if env.command_reach is not None else {})})
     write_session(provenance_path, session, new=False)
     print(f"[train] done in {wall / 60:.1f} min; deployment weights: {run_dir / 'actor.pt'}", flush=True)
     return 0

@@ -89,6 +89,7 @@ def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
     record = json.loads((tmp_path / "ship" / "pi.json").read_text())
     assert record["iteration"] == 1 and record["samples"] == 2 * 8 * 8 and record["seed"] == 0
     assert record["command"].endswith("--runs-dir " + str(tmp_path)) and "trot" in record["evaluation"]["gaits"]
+    assert "command_reach" not in record["stages"][-1]   # Table 4's commands: no curriculum
 
     # Fine-tuning from a checkpoint: a new run whose provenance traces back to the first.
     tuned_dir = tmp_path / "tuned"

@@ -205,6 +205,7 @@ def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, caps
     (run,) = tmp_path.iterdir()
     session = json.loads((run / "provenance.json").read_text())["sessions"][0]
     assert session["recipe"] == "robust" and session["critic_warmup"] == 1 and session["start_iteration"] == 0
+    assert session["command_reach"] == 0.6   # how far its command curriculum got (`run`'s /cmd_vel limits)
     config = json.loads((run / "config.json").read_text())
     assert config["env"]["terrain"] == "curriculum" and config["env"]["commands"]["lateral_share"] > 0
     # Shipping it traces the stages back through the shipped policy's own record.
@@ -225,6 +226,12 @@ def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, caps
     capsys.readouterr()
     assert train_main([*SMALL, "--iterations", "1", "--resume", str(run)]) == 0
     assert "curricula restored: terrain (mean level 5.00), commands (reach 0.80)" in capsys.readouterr().out
+    from lta_policies.ship import main as ship_main
+
+    assert ship_main([str(run), "--out-dir", str(tmp_path / "ship"), "--name", "pi",
+                      "--robots-per-gait", "1", "--seconds", "0.5", "--threads", "1"]) == 0
+    record = json.loads((tmp_path / "ship" / "pi.json").read_text())
+    assert record["stages"][-1]["command_reach"] >= 0.8   # its checkpoint's
     # A new run from that checkpoint (going back to it, say) starts at its levels and reach too.
     assert train_main([*SMALL, "--recipe", "robust", "--iterations", "1", "--init-from", str(checkpoint),
                        "--runs-dir", str(tmp_path / "branch")]) == 0
