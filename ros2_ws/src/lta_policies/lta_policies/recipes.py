@@ -8,6 +8,7 @@ policy's own record, not from a constant that can disagree with it).
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
 from typing import NamedTuple
 
@@ -51,7 +52,8 @@ def checkpoint_reach(checkpoint: Path) -> float | None:
     try:
         infos = torch.load(checkpoint, map_location="cpu", weights_only=True).get("infos") or {}
         return float(infos["curricula"]["commands"]["reach"])
-    except (OSError, RuntimeError, ValueError, KeyError, TypeError, AttributeError):
+    except (OSError, EOFError, pickle.UnpicklingError, RuntimeError, ValueError, KeyError, TypeError,
+            AttributeError):  # an unreadable checkpoint is the π_L loader's to report
         return None
 
 
