@@ -44,17 +44,24 @@ class TrainedRecipe(NamedTuple):
     reach: float = 1.0
 
 
+def saved_reach(checkpoint: dict) -> float | None:
+    """The command reach a loaded training checkpoint saved with its curricula (``infos``);
+    None when it has none (no command curriculum)."""
+    try:
+        return float((checkpoint.get("infos") or {})["curricula"]["commands"]["reach"])
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return None
+
+
 def checkpoint_reach(checkpoint: Path) -> float | None:
-    """The command reach a training checkpoint (model_<it>.pt) saved with its curricula; None
-    when it has none (no command curriculum) or cannot be read."""
+    """``saved_reach`` of a checkpoint file (model_<it>.pt); None also when it cannot be read."""
     import torch
 
     try:
-        infos = torch.load(checkpoint, map_location="cpu", weights_only=True).get("infos") or {}
-        return float(infos["curricula"]["commands"]["reach"])
-    except (OSError, EOFError, pickle.UnpicklingError, RuntimeError, ValueError, KeyError, TypeError,
-            AttributeError):  # an unreadable checkpoint is the π_L loader's to report
+        blob = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    except (OSError, EOFError, pickle.UnpicklingError, RuntimeError):  # the π_L loader's to report
         return None
+    return saved_reach(blob) if isinstance(blob, dict) else None
 
 
 def trained_recipe(policy: Path) -> TrainedRecipe | None:

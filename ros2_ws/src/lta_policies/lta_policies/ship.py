@@ -30,7 +30,7 @@ import torch
 from lta_policies import DATA_DIR
 from lta_policies.evaluate import evaluate, format_result
 from lta_policies.ppo_config import export_actor
-from lta_policies.recipes import DEFAULT_RECIPE, checkpoint_reach
+from lta_policies.recipes import DEFAULT_RECIPE, saved_reach
 from lta_policies.train import checkpoint_iterations, latest_checkpoint
 from lta_policies.warm_start import is_deployment_file
 
@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     stages = lineage(args.run_dir, iteration, args.command)
     if stages[0]["command"].startswith("unknown") and args.command is None:
         parser.error(f"{stages[0]['run']} has no provenance.json: say how it was trained with --command")
-    if (reach := checkpoint_reach(checkpoint)) is not None:
+    if (reach := saved_reach(blob)) is not None:
         stages[-1]["command_reach"] = reach   # how much of its recipe's commands it knows (`run`'s limits)
 
     args.out_dir.mkdir(parents=True, exist_ok=True)

@@ -130,7 +130,7 @@ class BridgeCore:
         """A valid (clipped) JointCommand stamped ``stamp`` [s]."""
         now = self.clock()
         self.command, self.last_command_at = (stamp, targets), now
-        offered = self.offered_at.pop(self._tick(stamp), None)
+        offered = self.offered_at.pop(self.tick_index(stamp), None)
         if offered is not None:
             self.latencies.append(now - offered)
         if self.config.mode == LOCKSTEP and self._is_offered(stamp):
@@ -192,7 +192,8 @@ class BridgeCore:
         return line
 
     # --- decisions ----------------------------------------------------------------------
-    def _tick(self, t: float) -> int:
+    def tick_index(self, t: float) -> int:
+        """The control tick at simulated time ``t`` [s]."""
         return round(t / self.dt)
 
     def _is_offered(self, stamp: float) -> bool:
@@ -248,7 +249,7 @@ class BridgeCore:
 
     def _offer(self) -> Output:
         self.last_offer = now = self.clock()
-        self.offered_at.setdefault(self._tick(self.sim_time), now)  # a re-offer keeps the first time
+        self.offered_at.setdefault(self.tick_index(self.sim_time), now)  # a re-offer keeps the first time
         if len(self.offered_at) > OFFERS_KEPT:
             self.offered_at.pop(min(self.offered_at))
         return Output(offer=True)

@@ -84,8 +84,8 @@ class BridgeNode(Node):
             raise NodeConfigError(str(error)) from error
         if viewer and not isinstance(backend, Viewable):
             raise NodeConfigError(f"a {type(backend).__name__} cannot be shown in the viewer")
-        self.tools_due: tuple | None = None    # (tick key, t, sensor, truth, episode), not yet sent
         self.tools_key: tuple | None = None    # the (episode, tick) whose tools were held back last
+        self.tools_due: tuple | None = None    # that tick's (t, sensor, truth), while not yet sent
         self.core = BridgeCore(backend, config, may_step=self.may_step, before_step=self.publish_tools)
         self.reject = RejectLog(self.get_logger().warning)
 
@@ -145,7 +145,7 @@ class BridgeNode(Node):
             self.reject(topics.JOINT_COMMAND, problem, "applied clipped", source=self.command_sources, verb="clipped")
         stamp = conversions.seconds(msg.header.stamp)
         self.emit(self.core.on_command(stamp, targets))
-        if self.tools_due is not None and self.tools_due[0][1] == round(stamp / self.core.dt):
+        if self.tools_due is not None and self.tools_key[1] == self.core.tick_index(stamp):
             self.publish_tools()  # its tick is answered (real time; a lockstep step sent them already)
 
     def command_sources(self) -> str:
@@ -193,14 +193,14 @@ class BridgeNode(Node):
             self.viewer.sync()
         core = self.core
         t = core.sim_time
-        key = (core.episode, round(t / core.dt))
-        if self.tools_due is not None and self.tools_due[0] != key:
+        key = (core.episode, core.tick_index(t))
+        if self.tools_due is not None and self.tools_key != key:
             self.publish_tools()  # an earlier tick's, never answered nor stepped from (a reset)
         clock = Clock()
         clock.clock = conversions.stamp(t)
         self.pub_clock.publish(clock)
         if key != self.tools_key or self.truth_for_control:  # a late estimator needs the re-offer
-            self.tools_key, self.tools_due = key, (key, t, core.sensor, core.truth, core.episode)
+            self.tools_key, self.tools_due = key, (t, core.sensor, core.truth)
             if self.truth_for_control:
                 self.publish_tools()  # before SensorState, on which the no_se estimator answers
         self.pub_sensor.publish(conversions.sensor_state_msg(core.sensor, t))
@@ -209,7 +209,8 @@ class BridgeNode(Node):
         """The held-back tick's ground truth, Imu and JointState, if any is due."""
         if self.tools_due is None:
             return
-        _, t, sensor, truth, episode = self.tools_due
+        t, sensor, truth = self.tools_due
+        episode = self.tools_key[0]
         self.tools_due = None
         self.pub_truth.publish(conversions.ground_truth_msg(truth, t, self.core.config.terrain, episode))
         self.pub_imu.publish(conversions.imu_msg(sensor, t))
