@@ -40,11 +40,12 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import torch
 
+from lta_policies.commands import CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
 from lta_policies.ppo_config import ENTROPY_COEF, export_actor, install_std_floor, ppo_runner_config
@@ -198,6 +199,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--flat-share", type=float, default=0.0, metavar="F",
                         help="with a terrain curriculum (recipes rough, robust): the share of robots held on its "
                              "flat band, so that flat ground stays in the training mix (default: 0)")
+    parser.add_argument("--zero-speed-share", type=float, metavar="F",
+                        help="the share of commands with v_x = 0 (turning, stepping in place or sideways), over "
+                             "the recipe's; raise it when a policy drifts at standstill in the moving gaits "
+                             f"(default: the recipe's, {CommandConfig().zero_speed_share})")
     parser.add_argument("--critic-warmup", type=int, metavar="K",
                         help="iterations that train the critic alone before the actor moves (default: "
                              f"{DEFAULT_CRITIC_WARMUP} from deployment weights, else 0)")
@@ -299,6 +304,9 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--swing-height-floor must be a finite height > 0 [m], got {args.swing_height_floor}")
     if not (math.isfinite(args.flat_share) and 0.0 <= args.flat_share < 1.0):
         parser.error(f"--flat-share must lie in [0, 1), got {args.flat_share}")
+    if args.zero_speed_share is not None and not (math.isfinite(args.zero_speed_share)
+                                                  and 0.0 <= args.zero_speed_share <= 1.0):
+        parser.error(f"--zero-speed-share must lie in [0, 1], got {args.zero_speed_share}")
     if not (math.isfinite(args.entropy_coef) and args.entropy_coef >= 0.0):
         parser.error(f"--entropy-coef must be a finite number >= 0, got {args.entropy_coef}")
     if args.resume and args.init_from:
@@ -342,6 +350,8 @@ def main(argv: list[str] | None = None) -> int:
     torch.manual_seed(seed)
     torch.set_num_threads(args.threads)
     terrain, commands = RECIPES[args.recipe]
+    if args.zero_speed_share is not None:
+        commands = replace(commands, zero_speed_share=args.zero_speed_share)
     env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
                                   seed=seed, device=device, terrain=terrain, commands=commands,
                                   weights=RewardWeights(velocity_scale=args.velocity_scale,
@@ -385,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
         "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
         "entropy_coef": args.entropy_coef, "velocity_scale": args.velocity_scale,
-        "flat_share": args.flat_share, "swing_height_scale": args.swing_height_scale,
+        "flat_share": args.flat_share, "zero_speed_share": commands.zero_speed_share, "swing_height_scale": args.swing_height_scale,
         "swing_height_floor": args.swing_height_floor,
         "started_at": round(started, 1),
         "end_iteration": None,   # filled in when the session ends; a killed session keeps None

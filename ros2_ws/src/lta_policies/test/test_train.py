@@ -48,6 +48,19 @@ def test_velocity_scale_reaches_the_reward_and_the_provenance(tmp_path, capsys):
         assert "--velocity-scale must be a finite number > 0" in capsys.readouterr().err
 
 
+def test_zero_speed_share_reaches_the_commands_and_the_provenance(tmp_path, capsys):
+    assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--zero-speed-share", "0.3",
+                       "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["zero_speed_share"] == 0.3
+    commands = json.loads((run / "config.json").read_text())["env"]["commands"]
+    assert commands["zero_speed_share"] == 0.3 and commands["lateral_share"] == 0.5   # the recipe's otherwise
+    for bad in ("-0.1", "1.5", "nan"):
+        with pytest.raises(SystemExit):
+            train_main([*SMALL, "--iterations", "1", "--zero-speed-share", bad, "--runs-dir", str(tmp_path)])
+        assert "--zero-speed-share must lie in [0, 1]" in capsys.readouterr().err
+
+
 def test_flat_share_needs_a_terrain_curriculum_and_reaches_it(tmp_path, capsys):
     with pytest.raises(SystemExit):
         train_main([*SMALL, "--iterations", "1", "--flat-share", "0.25", "--runs-dir", str(tmp_path)])
