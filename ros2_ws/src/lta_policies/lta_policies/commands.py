@@ -59,6 +59,10 @@ class CommandConfig:
     # Share of commands with v_x = 0 (turning or stepping in place); U(0, 1.5) alone almost never
     # asks a stepping gait to stay put, and Figure 3a asks it in a fifth of its trials.
     zero_speed_share: float = 0.15
+    # Backward commands (ours; 0: Table 4's v_x >= 0): v_x is drawn from U(-b x_max, x_max), so that
+    # v_x = 0 lies inside the trained range rather than at its edge (a policy trained on forward
+    # commands alone drifts forward at standstill, 0.12-0.29 m/s) and /cmd_vel's v_x < 0 is known.
+    backward_fraction: float = 0.0
     # Per-gait ranges (ours; None: Table 4's vx_range for every gait and no v_y). Given, a command
     # is drawn as a fraction u of the range, v_x = u_x max_x[gait], v_y = u_y max_y[gait] with
     # u_x ~ U(0, 1) and u_y ~ U(-1, 1) for a share ``lateral_share`` of the commands (else 0),
@@ -84,6 +88,10 @@ class CommandConfig:
             raise ValueError("vx_max_by_gait and vy_max_by_gait come together")
         if not 0.0 <= self.lateral_share <= 1.0:
             raise ValueError(f"lateral_share must lie in [0, 1], got {self.lateral_share}")
+        if not 0.0 <= self.zero_speed_share <= 1.0:
+            raise ValueError(f"zero_speed_share must lie in [0, 1], got {self.zero_speed_share}")
+        if not 0.0 <= self.backward_fraction <= 1.0:
+            raise ValueError(f"backward_fraction must lie in [0, 1], got {self.backward_fraction}")
         if not 0.0 < self.initial_reach <= 1.0:
             raise ValueError(f"initial_reach must lie in (0, 1], got {self.initial_reach}")
 
@@ -173,8 +181,9 @@ class RandomCommands:
         if new_cmd.any():
             ids = np.flatnonzero(new_cmd)
             target = np.zeros((len(ids), 3))
-            x_range = cc.vx_range if cc.vx_max_by_gait is None else (0.0, 1.0)
-            target[:, 0] = rng.uniform(*x_range, len(ids)) * (rng.random(len(ids)) >= cc.zero_speed_share)
+            low, high = cc.vx_range if cc.vx_max_by_gait is None else (0.0, 1.0)
+            low = min(low, -cc.backward_fraction * high)
+            target[:, 0] = rng.uniform(low, high, len(ids)) * (rng.random(len(ids)) >= cc.zero_speed_share)
             target[:, 2] = rng.uniform(*cc.yaw_rate_range, len(ids))
             if cc.vy_max_by_gait is not None:
                 target[:, 1] = rng.uniform(-1.0, 1.0, len(ids)) * (rng.random(len(ids)) < cc.lateral_share)

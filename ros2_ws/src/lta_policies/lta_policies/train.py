@@ -203,6 +203,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the share of commands with v_x = 0 (turning, stepping in place or sideways), over "
                              "the recipe's; raise it when a policy drifts at standstill in the moving gaits "
                              f"(default: the recipe's, {CommandConfig().zero_speed_share})")
+    parser.add_argument("--backward-fraction", type=float, metavar="B",
+                        help="also ask for v_x < 0: v_x ~ U(-B x_max, x_max) instead of U(0, x_max), so that "
+                             "standstill lies inside the trained range (default: the recipe's, "
+                             f"{CommandConfig().backward_fraction})")
     parser.add_argument("--critic-warmup", type=int, metavar="K",
                         help="iterations that train the critic alone before the actor moves (default: "
                              f"{DEFAULT_CRITIC_WARMUP} from deployment weights, else 0)")
@@ -276,6 +280,17 @@ def stop_on_sigterm() -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
+def command_overrides(commands: CommandConfig, args: argparse.Namespace,
+                      parser: argparse.ArgumentParser) -> CommandConfig:
+    """The recipe's commands with the shares given on the command line; a bad value is a usage error."""
+    given = {name: getattr(args, name) for name in ("zero_speed_share", "backward_fraction")
+             if getattr(args, name) is not None}
+    try:
+        return replace(commands, **given)
+    except ValueError as error:
+        parser.error(f"--{str(error).replace('_', '-')}")
+
+
 def main(argv: list[str] | None = None) -> int:
     given = sys.argv[1:] if argv is None else list(argv)
     if given[:1] == ["gait"]:   # π_G has its own options (lta_policies.train_gait)
@@ -304,9 +319,6 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--swing-height-floor must be a finite height > 0 [m], got {args.swing_height_floor}")
     if not (math.isfinite(args.flat_share) and 0.0 <= args.flat_share < 1.0):
         parser.error(f"--flat-share must lie in [0, 1), got {args.flat_share}")
-    if args.zero_speed_share is not None and not (math.isfinite(args.zero_speed_share)
-                                                  and 0.0 <= args.zero_speed_share <= 1.0):
-        parser.error(f"--zero-speed-share must lie in [0, 1], got {args.zero_speed_share}")
     if not (math.isfinite(args.entropy_coef) and args.entropy_coef >= 0.0):
         parser.error(f"--entropy-coef must be a finite number >= 0, got {args.entropy_coef}")
     if args.resume and args.init_from:
@@ -339,6 +351,7 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = args.runs_dir / time.strftime(f"{args.policy}_{args.variant}_%Y%m%d_%H%M%S")
     args.recipe = args.recipe or DEFAULT_RECIPE
     args.seed = 0 if args.seed is None else args.seed
+    commands = command_overrides(RECIPES[args.recipe][1], args, parser)
     if args.flat_share and RECIPES[args.recipe][0] != "curriculum":   # before the run's directory exists
         parser.error(f"--flat-share needs a terrain curriculum; the {args.recipe!r} recipe trains on "
                      f"{RECIPES[args.recipe][0]!r}")
@@ -349,9 +362,7 @@ def main(argv: list[str] | None = None) -> int:
     seed = args.seed + rank  # each rank its own robots and noise
     torch.manual_seed(seed)
     torch.set_num_threads(args.threads)
-    terrain, commands = RECIPES[args.recipe]
-    if args.zero_speed_share is not None:
-        commands = replace(commands, zero_speed_share=args.zero_speed_share)
+    terrain = RECIPES[args.recipe][0]
     env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
                                   seed=seed, device=device, terrain=terrain, commands=commands,
                                   weights=RewardWeights(velocity_scale=args.velocity_scale,
@@ -395,7 +406,8 @@ def main(argv: list[str] | None = None) -> int:
         "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
         "entropy_coef": args.entropy_coef, "velocity_scale": args.velocity_scale,
-        "flat_share": args.flat_share, "zero_speed_share": commands.zero_speed_share, "swing_height_scale": args.swing_height_scale,
+        "flat_share": args.flat_share, "zero_speed_share": commands.zero_speed_share,
+        "backward_fraction": commands.backward_fraction, "swing_height_scale": args.swing_height_scale,
         "swing_height_floor": args.swing_height_floor,
         "started_at": round(started, 1),
         "end_iteration": None,   # filled in when the session ends; a killed session keeps None

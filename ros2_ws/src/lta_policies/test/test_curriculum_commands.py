@@ -155,6 +155,21 @@ def test_wide_commands_follow_each_gaits_range():
     assert np.abs(v[:, 2]).max() > 0.95
 
 
+def test_backward_commands_reach_a_fraction_of_each_gaits_range():
+    cfg = dataclasses.replace(WIDE_COMMANDS, initial_reach=1.0, backward_fraction=0.25, zero_speed_share=0.0)
+    v, gait = _sample(cfg)
+    moving = gait != STAND
+    backward = v[moving, 0] < 0
+    assert abs(backward.mean() - 0.25 / 1.25) < 0.03      # U(-0.25, 1): a fifth of the commands
+    vx_max = np.asarray(cfg.vx_max_by_gait)[gait[moving]]
+    assert np.all(v[moving, 0] >= -0.25 * vx_max - 1e-12)
+    assert v[gait == TROT, 0].min() < -0.45                # trot: down to -0.5 m/s
+    table4 = RandomCommands(2000, 0.01, np.random.default_rng(0), CommandConfig(backward_fraction=0.2))
+    table4.update(np.zeros(2000))
+    assert -0.3 <= table4.v_to[:, 0].min() < -0.25        # Table 4's U(0, 1.5) becomes U(-0.3, 1.5)
+    assert _sample(WIDE_COMMANDS)[0][:, 0].min() >= 0.0    # the recipes' default: forward only
+
+
 def test_the_ranges_widen_only_while_the_episodes_track_their_commands():
     commands = RandomCommands(4, 0.01, np.random.default_rng(4), WIDE_COMMANDS)
     assert commands.reach == WIDE_COMMANDS.initial_reach == 0.6
@@ -202,3 +217,6 @@ def test_command_ranges_are_checked():
         CommandConfig(lateral_share=1.5)
     with pytest.raises(ValueError, match="initial_reach"):
         CommandConfig(initial_reach=0.0)
+    for share in ("zero_speed_share", "backward_fraction"):
+        with pytest.raises(ValueError, match=share):
+            CommandConfig(**{share: -0.1})

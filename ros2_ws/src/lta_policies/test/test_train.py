@@ -48,17 +48,21 @@ def test_velocity_scale_reaches_the_reward_and_the_provenance(tmp_path, capsys):
         assert "--velocity-scale must be a finite number > 0" in capsys.readouterr().err
 
 
-def test_zero_speed_share_reaches_the_commands_and_the_provenance(tmp_path, capsys):
+def test_command_shares_reach_the_commands_and_the_provenance(tmp_path, capsys):
     assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--zero-speed-share", "0.3",
-                       "--runs-dir", str(tmp_path)]) == 0
+                       "--backward-fraction", "0.25", "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
-    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["zero_speed_share"] == 0.3
+    session = json.loads((run / "provenance.json").read_text())["sessions"][0]
+    assert session["zero_speed_share"] == 0.3 and session["backward_fraction"] == 0.25
     commands = json.loads((run / "config.json").read_text())["env"]["commands"]
-    assert commands["zero_speed_share"] == 0.3 and commands["lateral_share"] == 0.5   # the recipe's otherwise
-    for bad in ("-0.1", "1.5", "nan"):
-        with pytest.raises(SystemExit):
-            train_main([*SMALL, "--iterations", "1", "--zero-speed-share", bad, "--runs-dir", str(tmp_path)])
-        assert "--zero-speed-share must lie in [0, 1]" in capsys.readouterr().err
+    assert commands["zero_speed_share"] == 0.3 and commands["backward_fraction"] == 0.25
+    assert commands["lateral_share"] == 0.5   # the recipe's otherwise
+    for flag in ("--zero-speed-share", "--backward-fraction"):
+        for bad in ("-0.1", "1.5", "nan"):
+            with pytest.raises(SystemExit):
+                train_main([*SMALL, "--iterations", "1", flag, bad, "--runs-dir", str(tmp_path / "refused")])
+            assert f"{flag} must lie in [0, 1]" in capsys.readouterr().err
+    assert not (tmp_path / "refused").exists()   # refused before the run's directory was made
 
 
 def test_flat_share_needs_a_terrain_curriculum_and_reaches_it(tmp_path, capsys):
