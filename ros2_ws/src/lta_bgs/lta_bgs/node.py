@@ -50,13 +50,14 @@ class GaitSchedulerNode(Node):
         control_rate = float(self.declare_parameter("control_rate", 1.0 / constants.CONTROL_DT).value)
         defaults = BGSParams()
         max_command = self.declare_parameter("max_command", list(defaults.max_command)).value
+        max_backward = self.declare_parameter("max_backward", defaults.max_backward).value
         # With a gait selector in the stack, tick t waits for its GaitCommand(t): in lockstep the
         # gait sequence then does not depend on which message arrives first.
         self.wait_for_gait = bool(self.declare_parameter("wait_for_gait_command", False).value)
         if control_rate <= 0:
             raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         try:
-            params = BGSParams(max_command=tuple(float(v) for v in max_command))
+            params = BGSParams(max_command=tuple(float(v) for v in max_command), max_backward=float(max_backward))
         except ValueError as error:
             raise NodeConfigError(f"bad scheduler parameters: {error}") from error
         self.scheduler = GaitScheduler(1, 1.0 / control_rate, params)

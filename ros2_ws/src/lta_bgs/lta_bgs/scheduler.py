@@ -52,6 +52,9 @@ class BGSParams:
     # |vx|, |vy| [m/s], |wz| [rad/s]: vx up to the paper's Figure 4 sweep (2.5 m/s), wz the
     # training range of Table S4; vy is not commanded in the paper.
     max_command: tuple[float, float, float] = (2.5, 0.5, 1.0)
+    # Ours: the largest backward v_x [m/s], at most max_command's v_x (a π_L trained on forward
+    # commands only is given none: it drifts forward when asked to back up).
+    max_backward: float = 2.5
     raibert_gain: float = 0.03              # k [s]
     foothold_limit_x: float = 0.3           # |p_x - nominal| limit [m]
     foothold_limit_y: float = 0.2           # |p_y - nominal| limit [m]
@@ -68,6 +71,8 @@ class BGSParams:
     def __post_init__(self):
         if len(self.max_command) != 3 or min(self.max_command) < 0.0:
             raise ValueError(f"max_command must be 3 non-negative limits, got {self.max_command}")
+        if not self.max_backward >= 0.0:
+            raise ValueError(f"max_backward must be a non-negative speed, got {self.max_backward}")
         for name in ("raibert_gain", "foothold_limit_x", "foothold_limit_y",
                      "swing_height_limit", "leg_length", "stand_entry_speed"):
             if not getattr(self, name) > 0.0:
@@ -136,6 +141,8 @@ class GaitScheduler:
             raise ValueError(f"need num_envs >= 1 and dt > 0, got {num_envs}, {dt}")
         self.num_envs, self.dt, self.params = num_envs, dt, params
         self._max_command = np.array(params.max_command, dtype=float)
+        self._min_command = -self._max_command
+        self._min_command[0] = -min(params.max_backward, params.max_command[0])
         self._foothold_limit = np.array([params.foothold_limit_x, params.foothold_limit_y])
 
         # Per (gait, next gait) pair: everything about a transition but the speed.
@@ -195,7 +202,7 @@ class GaitScheduler:
                                 lambda: self.step(v_cmd, gait_request, v_body, omega_body, base_height))
         n, p = self.num_envs, self.params
         cmd, cmd_rejected, cmd_clamped = check_command(
-            _batch(v_cmd, (n, 3), "v_cmd"), self._v_cmd, self._max_command)
+            _batch(v_cmd, (n, 3), "v_cmd"), self._v_cmd, self._min_command, self._max_command)
         requested, gait_rejected = check_gait_request(
             _batch(gait_request, (n,), "gait_request", dtype=None), self._requested)
         v_body, omega_body, base_height, state_rejected = check_state(

@@ -53,14 +53,14 @@ def check_gait_request(request, previous: np.ndarray) -> tuple[np.ndarray, np.nd
     return np.where(valid, request, previous).astype(np.int64), ~valid
 
 
-def check_command(v_cmd: np.ndarray, previous: np.ndarray, max_command: np.ndarray):
+def check_command(v_cmd: np.ndarray, previous: np.ndarray, min_command: np.ndarray, max_command: np.ndarray):
     """(v_cmd, rejected, clamped) for commands (N, 3) = [vx, vy, wz] and limits (3,).
 
-    A row with a NaN or inf keeps ``previous``; finite rows are clamped to +-max_command.
+    A row with a NaN or inf keeps ``previous``; finite rows are clamped to [min_command, max_command].
     """
     rejected = ~np.isfinite(v_cmd).all(axis=1)
     v_cmd = np.where(rejected[:, None], previous, v_cmd)
-    clipped = np.clip(v_cmd, -max_command, max_command)
+    clipped = np.clip(v_cmd, min_command, max_command)
     clamped = (clipped != v_cmd).any(axis=1)
     return clipped, rejected, clamped
 

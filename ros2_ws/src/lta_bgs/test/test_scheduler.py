@@ -359,11 +359,24 @@ def test_bad_state_is_replaced_and_reported():
     assert gaits.NAMES[out.gait[0]] == "run"
 
 
+def test_backward_commands_are_held_to_max_backward_and_never_beyond_the_forward_limit():
+    for params, slowest in ((BGSParams(max_backward=0.4), -0.4), (BGSParams(max_backward=0.0), 0.0),
+                            (BGSParams(max_command=(1.0, 0.5, 1.0)), -1.0)):   # 2.5 backward, capped at 1.0
+        scheduler = GaitScheduler(2, DT, params)
+        scheduler.reset(gait=TROT)
+        out = step(scheduler, TROT, np.array([[-3.0, 0.0, 0.0], [0.5, 0.0, 0.0]]))
+        np.testing.assert_array_equal(out.diagnostics.command_clamped, [True, False])
+        np.testing.assert_allclose(out.v_cmd[:, 0], [slowest, 0.5])
+
+
 def test_params_are_checked():
     with pytest.raises(ValueError, match="swing_apex"):
         BGSParams(swing_apex=0.2)
     with pytest.raises(ValueError, match="max_command"):
         BGSParams(max_command=(1.0, -1.0, 1.0))
+    for bad in (-0.1, float("nan")):
+        with pytest.raises(ValueError, match="max_backward"):
+            BGSParams(max_backward=bad)
     with pytest.raises(ValueError, match="v_cmd has shape"):
         GaitScheduler(2, DT).step(np.zeros((3, 3)), 0, np.zeros(3), np.zeros(3), Z_NOM)
 

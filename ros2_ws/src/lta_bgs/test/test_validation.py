@@ -51,13 +51,14 @@ def test_gait_requests_must_be_integer_ids_of_the_table():
 
 def test_commands_are_clamped_per_axis_and_non_finite_rows_keep_the_previous():
     limits = np.array([2.5, 0.5, 1.0])
-    previous = np.array([[0.1, 0.2, 0.3]] * 4)
-    v_cmd = np.array([[3.0, -0.7, 0.4], [np.nan, 0.0, 0.0], [1.0, 0.5, -1.0], [0.2, 0.0, -np.inf]])
-    got, rejected, clamped = check_command(v_cmd, previous, limits)
+    previous = np.array([[0.1, 0.2, 0.3]] * 5)
+    v_cmd = np.array([[3.0, -0.7, 0.4], [np.nan, 0.0, 0.0], [1.0, 0.5, -1.0], [0.2, 0.0, -np.inf],
+                      [-0.6, 0.0, 0.0]])
+    got, rejected, clamped = check_command(v_cmd, previous, np.array([-0.4, -0.5, -1.0]), limits)
     np.testing.assert_array_equal(got, [[2.5, -0.5, 0.4], [0.1, 0.2, 0.3], [1.0, 0.5, -1.0],
-                                        [0.1, 0.2, 0.3]])
-    np.testing.assert_array_equal(rejected, [False, True, False, True])
-    np.testing.assert_array_equal(clamped, [True, False, False, False])   # at the limit is not beyond
+                                        [0.1, 0.2, 0.3], [-0.4, 0.0, 0.0]])
+    np.testing.assert_array_equal(rejected, [False, True, False, True, False])
+    np.testing.assert_array_equal(clamped, [True, False, False, False, True])   # at the limit is not beyond
 
 
 def test_bad_state_rows_get_zero_velocity_and_the_nominal_height_the_others_pass():

@@ -24,6 +24,7 @@ from lta_core.ros.node_runtime import display_problem
 from lta_sim.terrain import TERRAINS
 
 if TYPE_CHECKING:
+    from lta_policies.commands import CommandLimits
     from lta_policies.policy_file import PolicyVariant
 
 LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
@@ -212,7 +213,8 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
         return {"control_rate": args.control_rate, **({"source": "truth"} if args.variant == "no_se" else {})}
     if name == "bgs":
         return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names,
-                **({"max_command": list(args.command_limits)} if args.command_limits else {})}
+                **({"max_command": list(args.command_limits[:3]), "max_backward": args.command_limits.vx_backward}
+                   if args.command_limits else {})}
     if name == "selector":
         return {"selector": args.selector, "control_rate": args.control_rate,
                 "wait_for_command_script": "script" in names,
@@ -304,13 +306,14 @@ def check_input_files(args: argparse.Namespace, names: list[str],
     return variant
 
 
-def command_limits(policy: Path, parser: argparse.ArgumentParser) -> tuple[float, float, float] | None:
+def command_limits(policy: Path, parser: argparse.ArgumentParser) -> CommandLimits | None:
     """The /cmd_vel limits for π_L ``policy``: the command range of the recipe its record says it
-    was trained with, as far as its command curriculum had widened it (issue 16), so the scheduler
+    was trained with, as far as its command curriculum had widened it (issue 16), backward only as
+    far as it was trained to walk backward (none on Table 4's commands), so the scheduler
     never asks it for what it has not learnt. None
     (the scheduler's own limits) when the policy has no record beside it."""
     from lta_bgs.scheduler import BGSParams
-    from lta_policies.recipes import command_limits as recipe_limits, trained_recipe
+    from lta_policies.recipes import trained_recipe
 
     try:
         found = trained_recipe(policy)
@@ -320,9 +323,11 @@ def command_limits(policy: Path, parser: argparse.ArgumentParser) -> tuple[float
         print(f"[run] warning: no training record beside {policy} (a .json or provenance.json); /cmd_vel "
               f"keeps the scheduler's limits {BGSParams().max_command}", flush=True)
         return None
-    limits = recipe_limits(found.recipe, found.reach)
+    limits = found.limits()
     reach = f" at reach {found.reach:.2f} of its ranges" if found.reach < 1.0 else ""
-    print(f"[run] /cmd_vel limits |v_x| {limits[0]:g} m/s, |v_y| {limits[1]:g} m/s, |ω_z| {limits[2]:g} rad/s: "
+    backward = f"-{limits.vx_backward:g}" if limits.vx_backward > 0 else "0"
+    print(f"[run] /cmd_vel limits v_x {backward} to {limits.vx:g} m/s, |v_y| {limits.vy:g} m/s, "
+          f"|ω_z| {limits.wz:g} rad/s: "
           f"the commands π_L was trained on ({found.record.name}, recipe {found.recipe}{reach})", flush=True)
     return limits
 

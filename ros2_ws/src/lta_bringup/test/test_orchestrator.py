@@ -7,6 +7,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from lta_bringup.orchestrator import NodeProcess, Orchestrator
 from lta_core.ros.node_runtime import FINISHED_LINE, READY_LINE
 
@@ -126,17 +128,19 @@ def test_cmd_vel_limits_come_from_the_policys_training_record(tmp_path, capsys):
     assert command_limits(policy, parser) is None                  # no record: the scheduler's own
     assert "no training record beside" in capsys.readouterr().out
     policy.with_suffix(".json").write_text(json.dumps({"stages": [{"recipe": "robust"}]}))
-    assert command_limits(policy, parser) == (2.5, 0.5, 1.0)
-    assert "|v_y| 0.5 m/s" in capsys.readouterr().out
+    assert command_limits(policy, parser) == (2.5, 0.5, 1.0, 0.0)   # forward commands only
+    assert "v_x 0 to 2.5 m/s, |v_y| 0.5 m/s" in capsys.readouterr().out
     # Shipped part-way through its command curriculum: only the ranges it had reached.
-    policy.with_suffix(".json").write_text(json.dumps({"stages": [{"recipe": "robust", "command_reach": 0.8}]}))
-    assert command_limits(policy, parser) == (2.0, 0.4, 1.0)
-    assert "recipe robust at reach 0.80 of its ranges" in capsys.readouterr().out
+    policy.with_suffix(".json").write_text(json.dumps({"stages": [{"recipe": "robust", "command_reach": 0.8,
+                                                                   "backward_fraction": 0.25}]}))
+    assert command_limits(policy, parser) == pytest.approx((2.0, 0.4, 1.0, 0.5))
+    assert "v_x -0.5 to 2 m/s" in (out := capsys.readouterr().out) and "recipe robust at reach 0.80" in out
     args = parser.parse_args(["sim"])
-    args.command_limits = (1.5, 0.0, 1.0)
-    assert node_parameters("bgs", args, None, ["bgs", "selector"])["max_command"] == [1.5, 0.0, 1.0]
+    args.command_limits = command_limits(policy, parser)
+    bgs = node_parameters("bgs", args, None, ["bgs", "selector"])
+    assert bgs["max_command"] == pytest.approx([2.0, 0.4, 1.0]) and bgs["max_backward"] == pytest.approx(0.5)
     args.command_limits = None
-    assert "max_command" not in node_parameters("bgs", args, None, ["bgs"])
+    assert not {"max_command", "max_backward"} & set(node_parameters("bgs", args, None, ["bgs"]))
     # A record that cannot be read fails in one line before anything starts.
     policy.with_suffix(".json").write_text("{broken")
     result = run_cli("sim", "--no-record", "--policy", str(policy))

@@ -13,6 +13,7 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yaml
@@ -44,6 +45,14 @@ def froude_gaits(v_cmd: np.ndarray, run_froude: float = RUN_FROUDE) -> np.ndarra
 def froude_gait(v_cmd: np.ndarray, run_froude: float = RUN_FROUDE) -> int:
     """The rule for one command."""
     return int(froude_gaits(np.asarray(v_cmd, dtype=float), run_froude))
+
+
+class CommandLimits(NamedTuple):
+    """The largest commands a policy was trained on: |v_x| forward, |v_y|, |ω_z|, and v_x backward."""
+    vx: float
+    vy: float
+    wz: float
+    vx_backward: float
 
 
 @dataclass(frozen=True)
@@ -95,18 +104,19 @@ class CommandConfig:
         if not 0.0 < self.initial_reach <= 1.0:
             raise ValueError(f"initial_reach must lie in (0, 1], got {self.initial_reach}")
 
-    def limits(self, reach: float = 1.0) -> tuple[float, float, float]:
-        """The largest |v_x|, |v_y| [m/s] and |omega_z| [rad/s] a command drawn from this config can
-        ask for at ``reach`` of the per-gait ranges (the command curriculum's; ω_z is absolute):
+    def limits(self, reach: float = 1.0) -> CommandLimits:
+        """The largest forward v_x, |v_y|, |omega_z| and backward v_x a command drawn from this config
+        can ask for at ``reach`` of the per-gait ranges (the command curriculum's; ω_z is absolute):
         the range a policy trained on it knows."""
         if not 0.0 < reach <= 1.0:
             raise ValueError(f"reach must lie in (0, 1], got {reach}")
         if self.vx_max_by_gait is None:
-            vx, vy = max(abs(v) for v in self.vx_range), 0.0
+            low, vx, vy = self.vx_range[0], max(self.vx_range[1], 0.0), 0.0
         else:
-            vx = reach * max(self.vx_max_by_gait)
+            low, vx = 0.0, reach * max(self.vx_max_by_gait)
             vy = reach * max(self.vy_max_by_gait) if self.lateral_share > 0 else 0.0
-        return float(vx), float(vy), float(max(abs(w) for w in self.yaw_rate_range))
+        backward = max(-low, self.backward_fraction * vx, 0.0)   # as ``RandomCommands.update`` draws v_x
+        return CommandLimits(float(vx), float(vy), float(max(abs(w) for w in self.yaw_rate_range)), float(backward))
 
 
 # The command ranges π_L is trained over beyond Table 4 (ours, issue 12): Figure 4's speeds up to

@@ -7,12 +7,13 @@ policy's own record, not from a constant that can disagree with it).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import pickle
 from pathlib import Path
 from typing import NamedTuple
 
-from lta_policies.commands import WIDE_COMMANDS, CommandConfig
+from lta_policies.commands import WIDE_COMMANDS, CommandConfig, CommandLimits
 
 # Recipe -> (terrain, commands). "flat" is the paper's: flat ground, Supplementary Table 4's
 # commands; "rough" keeps those commands on a terrain curriculum; "robust" adds WIDE_COMMANDS.
@@ -38,10 +39,15 @@ def read_record(path: Path) -> dict:
 
 class TrainedRecipe(NamedTuple):
     """What a policy's record says of its training commands: the recipe, the record that says so,
-    and how far the command curriculum had widened the recipe's ranges (1: all of them)."""
+    how far the command curriculum had widened the recipe's ranges (1: all of them) and the
+    backward commands it was given over the recipe's (``train --backward-fraction``; None: the recipe's)."""
     recipe: str
     record: Path
     reach: float = 1.0
+    backward_fraction: float | None = None
+
+    def limits(self) -> CommandLimits:
+        return command_limits(self.recipe, self.reach, self.backward_fraction)
 
 
 def saved_reach(checkpoint: dict) -> float | None:
@@ -65,7 +71,8 @@ def checkpoint_reach(checkpoint: Path) -> float | None:
 
 
 def trained_recipe(policy: Path) -> TrainedRecipe | None:
-    """The recipe ``policy`` was last trained with, the record that says so and the command reach:
+    """The recipe ``policy`` was last trained with, the record that says so, the command reach and
+    the backward fraction:
     the shipped record beside deployment weights (``<name>.json``, its last stage) or the run's
     ``provenance.json`` beside a checkpoint or a run's actor.pt (its last session; a checkpoint's
     own saved reach first). None when neither record is there; ValueError in one line for a
@@ -79,6 +86,8 @@ def trained_recipe(policy: Path) -> TrainedRecipe | None:
             last = entries[-1] if entries else {}
             recipe = last.get("recipe", DEFAULT_RECIPE)
             reach = float(last.get("command_reach", 1.0))
+            backward = last.get("backward_fraction")
+            backward = None if backward is None else float(backward)
         except (KeyError, TypeError, AttributeError, ValueError) as error:
             raise ValueError(f"{record} is not a training record ({type(error).__name__}: {error})") from None
         if recipe not in RECIPES:
@@ -87,10 +96,16 @@ def trained_recipe(policy: Path) -> TrainedRecipe | None:
             reach = checkpoint_reach(policy) or reach
         if not 0.0 < reach <= 1.0:
             raise ValueError(f"{record}: command_reach must lie in (0, 1], got {reach}")
-        return TrainedRecipe(recipe, record, reach)
+        if backward is not None and not 0.0 <= backward <= 1.0:
+            raise ValueError(f"{record}: backward_fraction must lie in [0, 1], got {backward}")
+        return TrainedRecipe(recipe, record, reach, backward)
     return None
 
 
-def command_limits(recipe: str, reach: float = 1.0) -> tuple[float, float, float]:
-    """(|v_x|, |v_y|, |omega_z|) limits of the commands ``recipe`` trains over at ``reach``."""
-    return RECIPES[recipe][1].limits(reach)
+def command_limits(recipe: str, reach: float = 1.0, backward_fraction: float | None = None) -> CommandLimits:
+    """The limits of the commands ``recipe`` trains over at ``reach``, with ``backward_fraction``
+    in place of the recipe's when given."""
+    commands = RECIPES[recipe][1]
+    if backward_fraction is not None:
+        commands = dataclasses.replace(commands, backward_fraction=backward_fraction)
+    return commands.limits(reach)

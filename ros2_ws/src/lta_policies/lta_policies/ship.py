@@ -83,6 +83,9 @@ def lineage(run_dir: Path, end_iteration: int, root_command: str | None) -> list
             "seed": config["env"]["seed"], "commit": run_commit(run_dir),
             "command": first.get("command", root_command or "unknown (the run has no provenance.json)"),
             "recipe": first.get("recipe", DEFAULT_RECIPE),
+            # `run`'s backward /cmd_vel limit, as its run last trained (absent: the recipe's).
+            **({"backward_fraction": sessions[-1]["backward_fraction"]}
+               if sessions and sessions[-1].get("backward_fraction") is not None else {}),
         })
         init_from = first.get("init_from")
         run_dir = Path(init_from).parent if init_from else None

@@ -241,7 +241,7 @@ def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, caps
     edited["infos"]["curricula"] = saved
     torch.save(edited, checkpoint)
     capsys.readouterr()
-    assert train_main([*SMALL, "--iterations", "1", "--resume", str(run)]) == 0
+    assert train_main([*SMALL, "--iterations", "1", "--resume", str(run), "--backward-fraction", "0.25"]) == 0
     assert "curricula restored: terrain (mean level 5.00), commands (reach 0.80)" in capsys.readouterr().out
     from lta_policies.ship import main as ship_main
 
@@ -249,6 +249,7 @@ def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, caps
                       "--robots-per-gait", "1", "--seconds", "0.5", "--threads", "1"]) == 0
     record = json.loads((tmp_path / "ship" / "pi.json").read_text())
     assert record["stages"][-1]["command_reach"] >= 0.8   # its checkpoint's
+    assert record["stages"][-1]["backward_fraction"] == 0.25   # the run's last session's (`run`'s v_x < 0 limit)
     # A new run from that checkpoint (going back to it, say) starts at its levels and reach too.
     assert train_main([*SMALL, "--recipe", "robust", "--iterations", "1", "--init-from", str(checkpoint),
                        "--runs-dir", str(tmp_path / "branch")]) == 0
