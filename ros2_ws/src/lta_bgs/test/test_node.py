@@ -48,3 +48,28 @@ def check_node(executor, probe, bgs):
     pub_gait.publish(GaitCommand(gait=GaitCommand.AUTO))
     spin_for(executor, 20)
     assert bgs.gait_request == TROT  # AUTO is the selector's business
+
+
+def test_backward_commands_are_held_to_the_max_backward_parameter():
+    from rclpy.parameter import Parameter
+
+    from lta_core.ros.node_runtime import NodeConfigError
+
+    limited = lambda: GaitSchedulerNode(parameter_overrides=[Parameter("max_backward", value=0.2)])  # noqa: E731
+    with in_process(limited) as (executor, probe, bgs):
+        refs, pub_state, pub_gait, pub_clock = wire(
+            executor, probe, RELIABLE, (GaitReference, "/lta/gait_reference"),
+            (RobotState, "/lta/robot_state"), (GaitCommand, "/lta/gait_command"), (Clock, "/clock"))
+        pub_gait.publish(GaitCommand(gait=TROT, source=GaitCommand.SOURCE_OVERRIDE, velocity_command=[-0.5, 0.0, 0.0]))
+        spin_until(executor, lambda: bgs.gait_request == TROT and bgs.v_cmd[0] == -0.5)
+        state = RobotState(base_height=constants.NOMINAL_BASE_HEIGHT, valid=True)
+        offer(executor, pub_clock, 0, bgs)
+        pub_state.publish(state)
+        spin_until(executor, lambda: len(refs) > 0)
+        assert refs[-1].velocity_command[0] == pytest.approx(-0.2)   # what π_L is told
+    rclpy.init()
+    try:
+        with pytest.raises(NodeConfigError, match="max_backward must be a non-negative speed"):
+            GaitSchedulerNode(parameter_overrides=[Parameter("max_backward", value=-1.0)])
+    finally:
+        rclpy.try_shutdown()
