@@ -31,6 +31,11 @@ class RewardWeights:
     # 0.5), so unscaled a robot 0.4 m/s off its command earns 97 % of the reward. With 0.4 the
     # kernel is 0.94 at 0.2 m/s, 0.69 at 0.3 and 0.24 at 0.4: the error is paid where it lies.
     velocity_scale: float = 0.4
+    # Ours, off by default: r_vcmd - this x ||v - v_cmd|| (m/s, rad/s). The kernel is flat both near
+    # zero (0.1 m/s off keeps 99.96 % at 0.4) and beyond ~0.8 m/s off (nothing left to lose), so a
+    # π_L that fell 1 m/s short of 2.5 m/s had no gradient back to speed (session 10); the slope
+    # pays every error, small and large.
+    velocity_linear: float = 0.0
     # Ours: paid once on a fall. Early in training every term but r_vcmd is a penalty, so
     # without it ending an episode by falling would pay; at 20 the sharper velocity kernel
     # bought speed with falls (Figure 3a flat: 15-29 falls), hence several episodes' return.
@@ -53,9 +58,12 @@ def efficiency(jerk: np.ndarray, tau: np.ndarray, action: np.ndarray, last_actio
             + w.action_rate_scale * np.linalg.norm(action - last_action, axis=-1))
 
 
-def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray, scale: float = 1.0) -> np.ndarray:
-    """r_vcmd = psi(||v_B - v_cmd||^2 / scale^2), v = [v_x, v_y, omega_z] (eq. veltrackrew; scale ours)."""
-    return psi(np.square((v_planar - v_cmd) / scale).sum(-1))
+def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray, scale: float = 1.0, linear: float = 0.0) -> np.ndarray:
+    """r_vcmd = psi(||v_B - v_cmd||^2 / scale^2) - linear ||v_B - v_cmd||, v = [v_x, v_y, omega_z]
+    (eq. veltrackrew; scale and the linear slope ours)."""
+    error = v_planar - v_cmd
+    r_vcmd = psi(np.square(error / scale).sum(-1))
+    return r_vcmd - linear * np.linalg.norm(error, axis=-1) if linear else r_vcmd
 
 
 def gait_tracking(contact: np.ndarray, contact_ref: np.ndarray, feet: np.ndarray, feet_ref: np.ndarray,

@@ -189,6 +189,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the velocity kernel's scale in r_vcmd = psi(||v - v_cmd||^2 / scale^2) [m/s]: errors "
                              "well below it are hardly paid (psi is flat to the 4th power); lower it to pay for "
                              f"precision in a fine-tuning (default: {RewardWeights().velocity_scale})")
+    parser.add_argument("--velocity-linear", type=float, default=RewardWeights().velocity_linear, metavar="W",
+                        help="subtract W x ||v - v_cmd|| from r_vcmd (ours): a gradient at every velocity error, "
+                             "where the kernel is flat near zero and beyond ~0.8 m/s off (default: "
+                             f"{RewardWeights().velocity_linear}, the paper's r_vcmd)")
     parser.add_argument("--swing-height-scale", type=float, metavar="M",
                         help="add the feet's height error divided by M [m], squared, to r_f (ours), so that a "
                              "swing foot left on the ground costs more than its contact mismatch (default: off, "
@@ -309,6 +313,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--device cuda asked for, but torch sees no CUDA device")
     if not (math.isfinite(args.velocity_scale) and args.velocity_scale > 0.0):
         parser.error(f"--velocity-scale must be a finite number > 0, got {args.velocity_scale}")
+    if not (math.isfinite(args.velocity_linear) and args.velocity_linear >= 0.0):
+        parser.error(f"--velocity-linear must be a finite number >= 0, got {args.velocity_linear}")
     if args.swing_height_scale is not None and not (math.isfinite(args.swing_height_scale)
                                                     and args.swing_height_scale > 0.0):
         parser.error(f"--swing-height-scale must be a finite number > 0, got {args.swing_height_scale}")
@@ -366,6 +372,7 @@ def main(argv: list[str] | None = None) -> int:
     env_cfg = LocomotionEnvConfig(num_envs=args.envs, variant=args.variant, threads=args.threads,
                                   seed=seed, device=device, terrain=terrain, commands=commands,
                                   weights=RewardWeights(velocity_scale=args.velocity_scale,
+                                                        velocity_linear=args.velocity_linear,
                                                         swing_height_scale=args.swing_height_scale,
                                                         swing_height_floor=args.swing_height_floor),
                                   flat_share=args.flat_share)
@@ -406,6 +413,7 @@ def main(argv: list[str] | None = None) -> int:
         "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
         "entropy_coef": args.entropy_coef, "velocity_scale": args.velocity_scale,
+        "velocity_linear": args.velocity_linear,
         "flat_share": args.flat_share, "zero_speed_share": commands.zero_speed_share,
         "backward_fraction": commands.backward_fraction, "swing_height_scale": args.swing_height_scale,
         "swing_height_floor": args.swing_height_floor,

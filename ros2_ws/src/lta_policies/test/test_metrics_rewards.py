@@ -155,6 +155,12 @@ def test_velocity_tracking_by_hand():
                                rtol=1e-7)
     np.testing.assert_allclose(rewards.velocity_tracking(v, cmd, 2.0), [0.9984000, 1 - np.tanh(0.0225**2)],
                                rtol=1e-7)
+    # The linear slope (ours) pays every error: 0.4 and 0.3 off, at 0.5 per m/s.
+    np.testing.assert_allclose(rewards.velocity_tracking(v, cmd, 2.0, 0.5),
+                               [0.9984000 - 0.2, 1 - np.tanh(0.0225**2) - 0.15], rtol=1e-7)
+    far = rewards.velocity_tracking(np.array([[0.7, 0.0, 0.0], [1.5, 0.0, 0.0]]), np.array([[2.5, 0.0, 0.0]] * 2),
+                                    0.4, 0.1)
+    assert far[1] - far[0] == pytest.approx(0.08)   # 1.8 and 1.0 m/s short: the kernel is 0 for both
 
 
 def test_gait_tracking_by_hand():

@@ -37,15 +37,19 @@ def test_entropy_coefficient_reaches_ppo_and_the_provenance(tmp_path, capsys):
     assert "--entropy-coef must be a finite number >= 0" in capsys.readouterr().err
 
 
-def test_velocity_scale_reaches_the_reward_and_the_provenance(tmp_path, capsys):
-    assert train_main([*SMALL, "--iterations", "1", "--velocity-scale", "0.25", "--runs-dir", str(tmp_path)]) == 0
+def test_velocity_scale_and_slope_reach_the_reward_and_the_provenance(tmp_path, capsys):
+    assert train_main([*SMALL, "--iterations", "1", "--velocity-scale", "0.25", "--velocity-linear", "0.2",
+                       "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
-    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["velocity_scale"] == 0.25
-    assert json.loads((run / "config.json").read_text())["env"]["weights"]["velocity_scale"] == 0.25
-    for bad in ("0", "nan"):
+    session = json.loads((run / "provenance.json").read_text())["sessions"][0]
+    assert session["velocity_scale"] == 0.25 and session["velocity_linear"] == 0.2
+    weights = json.loads((run / "config.json").read_text())["env"]["weights"]
+    assert weights["velocity_scale"] == 0.25 and weights["velocity_linear"] == 0.2
+    for flag, bad, bound in (("--velocity-scale", "0", "> 0"), ("--velocity-scale", "nan", "> 0"),
+                             ("--velocity-linear", "-0.1", ">= 0"), ("--velocity-linear", "inf", ">= 0")):
         with pytest.raises(SystemExit):
-            train_main([*SMALL, "--iterations", "1", "--velocity-scale", bad, "--runs-dir", str(tmp_path)])
-        assert "--velocity-scale must be a finite number > 0" in capsys.readouterr().err
+            train_main([*SMALL, "--iterations", "1", flag, bad, "--runs-dir", str(tmp_path)])
+        assert f"{flag} must be a finite number {bound}" in capsys.readouterr().err
 
 
 def test_command_shares_reach_the_commands_and_the_provenance(tmp_path, capsys):
@@ -263,7 +267,7 @@ def test_a_nan_reward_term_stops_training_naming_it(tmp_path, monkeypatch, capsy
 
     from lta_policies import rewards
 
-    monkeypatch.setattr(rewards, "velocity_tracking", lambda v, cmd, scale=1.0: np.full(len(v), np.nan))
+    monkeypatch.setattr(rewards, "velocity_tracking", lambda v, cmd, *shape: np.full(len(v), np.nan))
     assert train_main([*SMALL, "--iterations", "2", "--runs-dir", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert "non-finite reward term(s): velocity" in err and "stopped without saving" in err
