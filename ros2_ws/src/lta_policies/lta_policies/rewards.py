@@ -32,7 +32,7 @@ class RewardWeights:
     # kernel is 0.94 at 0.2 m/s, 0.69 at 0.3 and 0.24 at 0.4: the error is paid where it lies.
     velocity_scale: float = 0.4
     # Ours, off by default: r_vcmd - this x ||v - v_cmd|| (m/s, rad/s). The kernel is flat both near
-    # zero (0.1 m/s off keeps 99.96 % at 0.4) and beyond ~0.8 m/s off (nothing left to lose), so a
+    # zero (0.1 m/s off keeps 99.6 % at 0.4) and beyond ~0.8 m/s off (nothing left to lose), so a
     # π_L that fell 1 m/s short of 2.5 m/s had no gradient back to speed (session 10); the slope
     # pays every error, small and large.
     velocity_linear: float = 0.0
