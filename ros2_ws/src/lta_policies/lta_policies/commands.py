@@ -110,13 +110,20 @@ class CommandConfig:
         the range a policy trained on it knows."""
         if not 0.0 < reach <= 1.0:
             raise ValueError(f"reach must lie in (0, 1], got {reach}")
+        low, high = self.vx_draw_range()
         if self.vx_max_by_gait is None:
-            low, vx, vy = self.vx_range[0], max(self.vx_range[1], 0.0), 0.0
+            scale, vy = 1.0, 0.0
         else:
-            low, vx = 0.0, reach * max(self.vx_max_by_gait)
+            scale = reach * max(self.vx_max_by_gait)
             vy = reach * max(self.vy_max_by_gait) if self.lateral_share > 0 else 0.0
-        backward = max(-low, self.backward_fraction * vx, 0.0)   # as ``RandomCommands.update`` draws v_x
-        return CommandLimits(float(vx), float(vy), float(max(abs(w) for w in self.yaw_rate_range)), float(backward))
+        return CommandLimits(float(max(high, 0.0) * scale), float(vy), float(max(abs(w) for w in self.yaw_rate_range)),
+                             float(max(-low, 0.0) * scale))
+
+    def vx_draw_range(self) -> tuple[float, float]:
+        """The range v_x is drawn from (with per-gait ranges: its fraction of the gait's range),
+        backward commands included."""
+        low, high = self.vx_range if self.vx_max_by_gait is None else (0.0, 1.0)
+        return min(low, -self.backward_fraction * high), high
 
 
 # The command ranges π_L is trained over beyond Table 4 (ours, issue 12): Figure 4's speeds up to
@@ -191,9 +198,7 @@ class RandomCommands:
         if new_cmd.any():
             ids = np.flatnonzero(new_cmd)
             target = np.zeros((len(ids), 3))
-            low, high = cc.vx_range if cc.vx_max_by_gait is None else (0.0, 1.0)
-            low = min(low, -cc.backward_fraction * high)
-            target[:, 0] = rng.uniform(low, high, len(ids)) * (rng.random(len(ids)) >= cc.zero_speed_share)
+            target[:, 0] = rng.uniform(*cc.vx_draw_range(), len(ids)) * (rng.random(len(ids)) >= cc.zero_speed_share)
             target[:, 2] = rng.uniform(*cc.yaw_rate_range, len(ids))
             if cc.vy_max_by_gait is not None:
                 target[:, 1] = rng.uniform(-1.0, 1.0, len(ids)) * (rng.random(len(ids)) < cc.lateral_share)
