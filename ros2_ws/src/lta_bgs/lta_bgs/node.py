@@ -51,13 +51,16 @@ class GaitSchedulerNode(Node):
         defaults = BGSParams()
         max_command = self.declare_parameter("max_command", list(defaults.max_command)).value
         max_backward = self.declare_parameter("max_backward", defaults.max_backward).value
+        # The π_L's own (lta_bringup.run reads it from the policy file): what its β_L means.
+        stance_feet = self.declare_parameter("stance_feet", defaults.stance_feet).value
         # With a gait selector in the stack, tick t waits for its GaitCommand(t): in lockstep the
         # gait sequence then does not depend on which message arrives first.
         self.wait_for_gait = bool(self.declare_parameter("wait_for_gait_command", False).value)
         if control_rate <= 0:
             raise NodeConfigError(f"control_rate must be positive, got {control_rate}")
         try:
-            params = BGSParams(max_command=tuple(float(v) for v in max_command), max_backward=float(max_backward))
+            params = BGSParams(max_command=tuple(float(v) for v in max_command), max_backward=float(max_backward),
+                               stance_feet=str(stance_feet))
         except ValueError as error:
             raise NodeConfigError(f"bad scheduler parameters: {error}") from error
         self.scheduler = GaitScheduler(1, 1.0 / control_rate, params)

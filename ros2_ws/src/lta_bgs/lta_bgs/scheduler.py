@@ -18,8 +18,10 @@ deployment code for what the text leaves open (DESIGN section 7). Each tick:
    while it blends. In a settled stand the clock holds (as in the authors' code): stand has no
    cycle.
 5. Foot references: a swing foot moves on a smoothstep from where it lifted off to its Raibert
-   foothold, recomputed every tick, and rises to the swing apex at mid-swing; a stance foot keeps
-   its reference and has height 0; in a settled stand the references are the nominal feet.
+   foothold, recomputed every tick, and rises to the swing apex at mid-swing; a stance foot has
+   height 0 and keeps its reference, either relative to the base (``stance_feet="base"``) or on
+   the ground (``"ground"``: it moves back by the estimated base motion, as the paper's world-frame
+   references do); in a settled stand the references are the nominal feet.
 
 Transition timing (from the commanded speed when the transition starts, held until it ends):
 Fr = |v_cmd_xy|^2 / (g h); C = exp(-2 Fr) cycles; B = round(C x mean cycle ticks of the two
@@ -45,6 +47,9 @@ from lta_bgs.gaits import DUTY, NUM_GAITS, OFFSETS, PERIOD, STAND, TROT
 from lta_bgs.validation import InputDiagnostics, check_command, check_gait_request, check_state
 
 
+STANCE_FEET = ("base", "ground")   # BGSParams.stance_feet
+
+
 @dataclass(frozen=True)
 class BGSParams:
     """Scheduler parameters; defaults are the paper's and the authors' code's (DESIGN 5, 7)."""
@@ -66,6 +71,13 @@ class BGSParams:
     # faster trots in place (zero command) until it has slowed, since stopping from a run in one
     # tick made it skid and fall.
     stand_entry_speed: float = 0.3
+    # Where a stance foot's x, y reference holds still. "ground": it stays where the foot landed
+    # while the base moves on (Methods: beta_L's references are in the world frame), so a foot
+    # that does not slip tracks it at any speed. "base" (every π_L before session 11): it holds
+    # still relative to the base, so a stance foot that does not slip is off its reference by
+    # the distance the base moved, and r_f charges a trot v^2 T_st^2 / 3 per stance foot: a
+    # brake on speed.
+    stance_feet: str = "base"
     leg_length: float = constants.LEG_LENGTH  # h of the Froude number and Omega_stab [m]
 
     def __post_init__(self):
@@ -77,6 +89,8 @@ class BGSParams:
                      "swing_height_limit", "leg_length", "stand_entry_speed"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.stance_feet not in STANCE_FEET:
+            raise ValueError(f"stance_feet must be one of {', '.join(STANCE_FEET)}, got {self.stance_feet!r}")
         if not 0.0 <= self.swing_apex <= self.swing_height_limit:
             raise ValueError(f"swing_apex {self.swing_apex} must lie in "
                              f"[0, swing_height_limit={self.swing_height_limit}]")
@@ -227,6 +241,8 @@ class GaitScheduler:
             p.raibert_gain, self._foothold_limit)
         swing_phase = np.clip((phase - duty[:, None]) / np.maximum(1.0 - duty[:, None], 1e-9),
                               0.0, 1.0)
+        if p.stance_feet == "ground":
+            self._foot_xy = self._stance_feet_on_ground(v_body[:, :2], omega_body[:, 2])
         self._update_foot_xy(contact, swing_phase, target_xy, settled_stand)
         p_z = np.where(contact, 0.0,
                        footholds.swing_height(swing_phase, p.swing_apex, p.swing_height_limit))
@@ -257,6 +273,15 @@ class GaitScheduler:
         self._counter = np.where(
             self._in_transition, np.minimum(self._counter + self._delta, self._length), 0.0)
         return self._counter / self._length
+
+    def _stance_feet_on_ground(self, v_xy, yaw_rate) -> np.ndarray:
+        """The last foot references moved as points fixed on the ground are over one tick, seen from a
+        base moving at v_xy and turning at yaw_rate: dp/dt = -v - omega_z x p; within the foothold limits."""
+        p = self._foot_xy
+        turn = yaw_rate[:, None, None] * np.stack([-p[..., 1], p[..., 0]], axis=-1)
+        moved = p - self.dt * (v_xy[:, None, :] + turn)
+        nominal = footholds.NOMINAL_FOOT_XY
+        return np.clip(moved, nominal - self._foothold_limit, nominal + self._foothold_limit)
 
     def _update_foot_xy(self, contact, swing_phase, target_xy, settled_stand) -> None:
         """Swing feet head from their liftoff point to the foothold; stance feet hold theirs."""

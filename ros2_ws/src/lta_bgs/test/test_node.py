@@ -71,5 +71,10 @@ def test_backward_commands_are_held_to_the_max_backward_parameter():
     try:
         with pytest.raises(NodeConfigError, match="max_backward must be a non-negative speed"):
             GaitSchedulerNode(parameter_overrides=[Parameter("max_backward", value=-1.0)])
+        with pytest.raises(NodeConfigError, match="stance_feet must be one of base, ground"):
+            GaitSchedulerNode(parameter_overrides=[Parameter("stance_feet", value="world")])
+        node = GaitSchedulerNode(parameter_overrides=[Parameter("stance_feet", value="ground")])
+        assert node.scheduler.params.stance_feet == "ground"
+        node.destroy_node()
     finally:
         rclpy.try_shutdown()

@@ -377,6 +377,8 @@ def test_params_are_checked():
     for bad in (-0.1, float("nan")):
         with pytest.raises(ValueError, match="max_backward"):
             BGSParams(max_backward=bad)
+    with pytest.raises(ValueError, match="stance_feet must be one of base, ground"):
+        BGSParams(stance_feet="world")
     with pytest.raises(ValueError, match="v_cmd has shape"):
         GaitScheduler(2, DT).step(np.zeros((3, 3)), 0, np.zeros(3), np.zeros(3), Z_NOM)
 
@@ -531,6 +533,47 @@ def test_a_swing_foot_moves_on_a_smoothstep_from_its_liftoff_point_to_the_footho
         out = step(scheduler, STAND, v_body=(0.0, 0.0, 0.0))
     assert out.gait[0] == STAND and not out.in_transition[0]
     np.testing.assert_array_equal(np.stack([out.p_x[0], out.p_y[0]], axis=-1), NOMINAL_FOOT_XY)
+
+
+def test_on_the_ground_a_stance_reference_moves_back_with_the_base_and_spans_the_raibert_stride():
+    # Trot at 0.6 m/s, stance 0.2 s: FR lands at nominal + v T_st / 2 = + 0.06 m and, held on the
+    # ground, is at nominal - 0.06 m when it lifts off; held on the base it stays at + 0.06 m.
+    on_ground, on_base = GaitScheduler(1, DT, BGSParams(stance_feet="ground")), GaitScheduler(1, DT)
+    for scheduler in (on_ground, on_base):
+        scheduler.reset(gait=TROT)
+        for _ in range(60):
+            step(scheduler, TROT, (0.6, 0.0, 0.0))
+    x = []
+    for _ in range(20):
+        ground, base = (step(s, TROT, (0.6, 0.0, 0.0)) for s in (on_ground, on_base))
+        assert ground.contact_ref[0, 1] and base.contact_ref[0, 1]
+        x.append(ground.p_x[0, 1])
+    np.testing.assert_allclose(np.diff(x), -0.6 * DT, atol=1e-12)
+    np.testing.assert_allclose(base.p_x[0, 1], NOMINAL_FOOT_XY[1, 0] + 0.06, atol=1e-3)
+    np.testing.assert_allclose(ground.p_x[0, 1], NOMINAL_FOOT_XY[1, 0] - 0.06, atol=2e-3)
+    np.testing.assert_allclose(ground.p_y[0, 1], NOMINAL_FOOT_XY[1, 1], atol=1e-12)
+    # Swing starts from where the foot lifted off: the first swing tick is next to the last stance one.
+    lifted = step(on_ground, TROT, (0.6, 0.0, 0.0))
+    assert not lifted.contact_ref[0, 1] and abs(lifted.p_x[0, 1] - ground.p_x[0, 1]) < 0.01
+
+
+def test_on_the_ground_a_stance_reference_turns_with_the_base_within_the_foothold_limits():
+    # Turning in place at 1 rad/s, a point on the ground turns the other way round the base:
+    # dp/dt = -omega_z x p, so FL (ahead, left) moves back and, relative to nominal, to the right...
+    scheduler = GaitScheduler(1, DT, BGSParams(stance_feet="ground"))
+    scheduler.reset(gait=TROT)
+    before = step(scheduler, TROT, (0.0, 0.0, 1.0), v_body=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 1.0))
+    after = step(scheduler, TROT, (0.0, 0.0, 1.0), v_body=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 1.0))
+    assert before.contact_ref[0, 0] and after.contact_ref[0, 0]
+    x, y = before.p_x[0, 0], before.p_y[0, 0]
+    np.testing.assert_allclose([after.p_x[0, 0], after.p_y[0, 0]], [x + DT * y, y - DT * x], atol=1e-12)
+    # ...and a base that keeps moving while a foot stays in stance leaves it at the foothold limit.
+    held = GaitScheduler(1, DT, BGSParams(stance_feet="ground"))
+    held.reset(gait=STAND)
+    for _ in range(200):
+        out = step(held, TROT, (0.0, 0.0, 0.0), v_body=(3.0, -3.0, 0.0))
+    assert np.all(out.p_x[0] >= NOMINAL_FOOT_XY[:, 0] - 0.3 - 1e-12)
+    assert np.all(out.p_y[0] <= NOMINAL_FOOT_XY[:, 1] + 0.2 + 1e-12)
 
 
 def test_the_output_command_is_the_validated_one():

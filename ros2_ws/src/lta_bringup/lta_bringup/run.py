@@ -167,6 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"control (policy) rate (default: {1.0 / constants.CONTROL_DT:g})")
     sim.add_argument("--physics-rate", type=positive_float, default=1.0 / constants.PHYSICS_DT, metavar="HZ",
                      help=f"physics and PD rate, a multiple of the control rate (default: {1.0 / constants.PHYSICS_DT:g})")
+    # Read from the π_L's record and file in main, not given on the command line.
+    parser.set_defaults(command_limits=None, stance_feet=None)
     return parser
 
 
@@ -213,6 +215,7 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
         return {"control_rate": args.control_rate, **({"source": "truth"} if args.variant == "no_se" else {})}
     if name == "bgs":
         return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names,
+                **({"stance_feet": args.stance_feet} if args.stance_feet else {}),
                 **({"max_command": list(args.command_limits[:3]), "max_backward": args.command_limits.vx_backward}
                    if args.command_limits else {})}
     if name == "selector":
@@ -332,6 +335,17 @@ def command_limits(policy: Path, parser: argparse.ArgumentParser) -> CommandLimi
     return limits
 
 
+def policy_stance_feet(policy: Path, parser: argparse.ArgumentParser) -> str:
+    """The scheduler's stance-foot references π_L ``policy`` was trained with (its file records them),
+    which the scheduler node must then produce."""
+    from lta_policies.ppo_config import load_actor
+
+    try:
+        return load_actor(policy).stance_feet
+    except (OSError, ValueError, RuntimeError) as error:
+        parser.error(f"{policy}: {error}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -354,11 +368,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[run] {'warning: ' if variant.assumed else ''}π_L variant {variant.variant} ({variant.source})",
               flush=True)
     record = record_path(args, parser) if "recorder" in names else None
-    args.command_limits = None
     if "bgs" in names:
         from lta_policies import SHIPPED_LOCOMOTION_POLICY
 
         args.command_limits = command_limits(args.policy or SHIPPED_LOCOMOTION_POLICY, parser)
+        args.stance_feet = policy_stance_feet(args.policy or SHIPPED_LOCOMOTION_POLICY, parser)
 
     nodes = [NodeProcess(process, process_command(group, args, record, names),
                          stop_last=any(REGISTRY[n].stop_last for n in group), nodes=group)

@@ -141,6 +141,12 @@ def test_cmd_vel_limits_come_from_the_policys_training_record(tmp_path, capsys):
     assert bgs["max_command"] == pytest.approx([2.0, 0.4, 1.0]) and bgs["max_backward"] == pytest.approx(0.5)
     args.command_limits = None
     assert not {"max_command", "max_backward"} & set(node_parameters("bgs", args, None, ["bgs"]))
+    # The scheduler makes the stance-foot references the policy file says it was trained with.
+    from lta_bringup.run import policy_stance_feet
+
+    assert policy_stance_feet(policy, parser) == "base"
+    args.stance_feet = "ground"
+    assert node_parameters("bgs", args, None, ["bgs"])["stance_feet"] == "ground"
     # A record that cannot be read fails in one line before anything starts.
     policy.with_suffix(".json").write_text("{broken")
     result = run_cli("sim", "--no-record", "--policy", str(policy))

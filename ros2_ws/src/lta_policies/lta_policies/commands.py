@@ -55,6 +55,9 @@ class CommandLimits(NamedTuple):
     vx_backward: float
 
 
+FAST_FLOOR = 0.75   # a fast command's v_x lies in the top quarter of the range (CommandConfig.fast_share)
+
+
 @dataclass(frozen=True)
 class CommandConfig:
     """Supplementary Table 4 command sampling, plus the resampling times it leaves open (ours)."""
@@ -72,6 +75,10 @@ class CommandConfig:
     # v_x = 0 lies inside the trained range rather than at its edge (a policy trained on forward
     # commands alone drifts forward at standstill, 0.12-0.29 m/s) and /cmd_vel's v_x < 0 is known.
     backward_fraction: float = 0.0
+    # Share of the other commands with v_x from the top quarter of the range, U(0.75 x_max, x_max)
+    # (ours; 0: uniform). Uniform draws leave few samples near a gait's top speed, and a policy
+    # that meets them rarely learns that running slower costs little (top speed 1.3 of 2.5 m/s).
+    fast_share: float = 0.0
     # Per-gait ranges (ours; None: Table 4's vx_range for every gait and no v_y). Given, a command
     # is drawn as a fraction u of the range, v_x = u_x max_x[gait], v_y = u_y max_y[gait] with
     # u_x ~ U(0, 1) and u_y ~ U(-1, 1) for a share ``lateral_share`` of the commands (else 0),
@@ -99,6 +106,8 @@ class CommandConfig:
             raise ValueError(f"lateral_share must lie in [0, 1], got {self.lateral_share}")
         if not 0.0 <= self.zero_speed_share <= 1.0:
             raise ValueError(f"zero_speed_share must lie in [0, 1], got {self.zero_speed_share}")
+        if not 0.0 <= self.fast_share <= 1.0:
+            raise ValueError(f"fast_share must lie in [0, 1], got {self.fast_share}")
         if not 0.0 <= self.backward_fraction <= 1.0:
             raise ValueError(f"backward_fraction must lie in [0, 1], got {self.backward_fraction}")
         if not 0.0 < self.initial_reach <= 1.0:
@@ -198,7 +207,13 @@ class RandomCommands:
         if new_cmd.any():
             ids = np.flatnonzero(new_cmd)
             target = np.zeros((len(ids), 3))
-            target[:, 0] = rng.uniform(*cc.vx_draw_range(), len(ids)) * (rng.random(len(ids)) >= cc.zero_speed_share)
+            low, high = cc.vx_draw_range()
+            target[:, 0] = rng.uniform(low, high, len(ids))
+            moving = rng.random(len(ids)) >= cc.zero_speed_share
+            if cc.fast_share > 0:   # drawn after the rest: a run without it keeps its random stream
+                fast = rng.random(len(ids)) < cc.fast_share
+                target[fast, 0] = rng.uniform(FAST_FLOOR * high, high, int(fast.sum()))
+            target[:, 0] *= moving
             target[:, 2] = rng.uniform(*cc.yaw_rate_range, len(ids))
             if cc.vy_max_by_gait is not None:
                 target[:, 1] = rng.uniform(-1.0, 1.0, len(ids)) * (rng.random(len(ids)) < cc.lateral_share)

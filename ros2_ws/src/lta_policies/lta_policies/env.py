@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from lta_bgs.scheduler import GaitOutput, GaitScheduler
+from lta_bgs.scheduler import BGSParams, GaitOutput, GaitScheduler
 from lta_estimator.estimator import EstimatedState, StateEstimator, truth_state
 from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
@@ -78,6 +78,9 @@ class LocomotionEnvConfig:
     held_gaits: tuple[int, ...] | None = None
     # Replay: every robot follows this command script (lta_policies.commands) instead of Table 4.
     script: tuple[Step, ...] | None = None
+    # The scheduler's BGSParams.stance_feet: part of what π_L observes, so a policy is run with
+    # the value it was trained with (``lta_policies.policy_file.policy_stance_feet``).
+    stance_feet: str = "base"
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -173,7 +176,7 @@ class LocomotionEnv:
         self.dt = self.backend.control_dt
         self.max_episode_length = int(round(cfg.episode_seconds / self.dt))
         self.estimator = StateEstimator(n, dt=self.dt)
-        self.scheduler = GaitScheduler(n, dt=self.dt)
+        self.scheduler = GaitScheduler(n, dt=self.dt, params=BGSParams(stance_feet=cfg.stance_feet))
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
         # Its own random stream: the other draws stay those of a run without it.
         self.curriculum = (TerrainCurriculum(n, np.random.default_rng([cfg.seed, 1]), flat_share=cfg.flat_share)

@@ -43,6 +43,7 @@ from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.fig3a import TERRAINS as FIG3A_TERRAINS
 from lta_policies.observation import VARIANTS
 from lta_policies.metrics import contact_error, velocity_error
+from lta_policies.policy_file import checkpoint_stance_feet
 from lta_policies.ppo_config import export_actor, load_actor
 from lta_policies.profiles import PAPER_DATA
 
@@ -53,7 +54,7 @@ def actor_from_file(path: Path) -> torch.nn.Module:
     """Deployment weights (actor.pt), or the actor of a training checkpoint (model_<it>.pt)."""
     blob = torch.load(path, map_location="cpu", weights_only=True)
     if isinstance(blob, dict) and "actor_state_dict" in blob:
-        return export_actor(blob, None)
+        return export_actor(blob, None, stance_feet=checkpoint_stance_feet(path))
     return load_actor(path)
 
 
@@ -62,7 +63,7 @@ def evaluate(actor_path: Path, variant: str, robots_per_gait: int, seconds: floa
     actor = actor_from_file(actor_path)
     n = robots_per_gait * NUM_GAITS
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed,
-                                            episode_seconds=seconds + 1.0,
+                                            episode_seconds=seconds + 1.0, stance_feet=actor.stance_feet,
                                             held_gaits=tuple(range(NUM_GAITS))))
     gait = np.arange(n) % NUM_GAITS
     sums = {k: np.zeros(n) for k in ("contact_match", "vel_err", "vx_err", "ticks", "falls",

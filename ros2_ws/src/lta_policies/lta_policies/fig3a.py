@@ -64,7 +64,7 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
     commands = GaitCycleCommands(v_cmd, MOVING_GAITS, GAIT_PERIOD_S, offsets)
     cfg = LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed + terrain_index,
                               episode_seconds=trial_s + 10.0, terrain=TERRAINS[terrain_index],
-                              randomization=NOMINAL)
+                              randomization=NOMINAL, stance_feet=actor.stance_feet)
     env = LocomotionEnv(cfg, commands=commands)
     abs_err = np.zeros((n, 6))
     contact_mismatch = np.zeros(n)

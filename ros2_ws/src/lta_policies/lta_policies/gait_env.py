@@ -162,7 +162,8 @@ class GaitEnv:
         terrain = "curriculum" if cfg.terrain == MIXED_TERRAIN else cfg.terrain
         self.loco = LocomotionEnv(LocomotionEnvConfig(
             num_envs=n, variant=cfg.locomotion_variant, threads=cfg.threads, seed=cfg.seed,
-            episode_seconds=cfg.episode_seconds, terrain=terrain, randomization=cfg.randomization),
+            episode_seconds=cfg.episode_seconds, terrain=terrain, randomization=cfg.randomization,
+            stance_feet=self.pi_L.stance_feet),
             commands=self.commands)
         if cfg.terrain == MIXED_TERRAIN:
             # The first episodes stand where LocomotionEnv spawned them (levels 0-3); later ones

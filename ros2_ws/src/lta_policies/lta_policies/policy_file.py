@@ -105,6 +105,15 @@ def recorded_variant(path: Path) -> tuple[object, str, Path] | None:
     return None
 
 
+def checkpoint_stance_feet(checkpoint: Path) -> str:
+    """The scheduler's ``stance_feet`` a training checkpoint's run trained with: its config.json's, or
+    "base" (every run's before the option existed) when it records none; ValueError in one line
+    for a record that cannot be read."""
+    config = checkpoint.parent / "config.json"
+    env = read_record(config).get("env") if config.is_file() else None
+    return env.get("stance_feet", "base") if isinstance(env, dict) else "base"
+
+
 # --- π_G ------------------------------------------------------------------------------------------
 DEFAULT_GAIT_POLICY = Path(__file__).parent / "data" / "pi_G_uni.pt"   # what `ship` writes for --variant uni
 TRAIN_GAIT_HINT = ("train one with `python -m lta_policies.train gait --variant uni` and ship it with "

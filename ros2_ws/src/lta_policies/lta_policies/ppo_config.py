@@ -70,6 +70,8 @@ from typing import Any
 import torch
 from torch import nn
 
+from lta_bgs.scheduler import STANCE_FEET
+
 # Actor sees only what the robot can measure; the critic additionally sees simulator-only state.
 ASYMMETRIC_OBS_GROUPS = {"actor": ["policy"], "critic": ["policy", "privileged"]}
 
@@ -220,8 +222,12 @@ class DeployedActor(nn.Module):
     """Normalizer + MLP: ``mlp((obs - mean) / (std + eps))``, the same arithmetic as rsl_rl's export."""
 
     def __init__(self, layer_dims: list[int], activation: str, act_param: float, obs_eps: float,
-                 obs_groups: list[str]) -> None:
+                 obs_groups: list[str], stance_feet: str = "base") -> None:
         super().__init__()
+        if stance_feet not in STANCE_FEET:
+            raise ValueError(f"stance_feet must be one of {', '.join(STANCE_FEET)}, got {stance_feet!r}")
+        # The scheduler's BGSParams.stance_feet this π_L observed in training: its β_L's meaning.
+        self.stance_feet = stance_feet
         self.obs_dim = int(layer_dims[0])
         self.num_actions = int(layer_dims[-1])
         self.obs_eps = float(obs_eps)
@@ -263,7 +269,7 @@ def _actor_state(src: Any) -> tuple[dict, str | None, float]:
 
 
 def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activation: str = "leaky_relu", obs_groups: list[str] | None = None,
-                 obs_eps: float = 1e-2, variant: str | None = None) -> DeployedActor:
+                 obs_eps: float = 1e-2, variant: str | None = None, stance_feet: str | None = None) -> DeployedActor:
     """Write the actor MLP and its observation normalizer to ``path`` for deployment. Returns the module
     (``path`` None: only build it, e.g. to evaluate a checkpoint).
 
@@ -273,6 +279,8 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activati
     ``obs_eps`` is read from the model's ``EmpiricalNormalization`` when there is one; for a checkpoint it must
     match that (1e-2 in rsl_rl 5.5.1). ``variant`` (a π_L's: bio, no_beta, no_se) is recorded in the
     file as ``"variant"`` when given (``policy_file.policy_variant`` reads it); files without it still load.
+    ``stance_feet`` (the training scheduler's ``BGSParams.stance_feet``) is recorded as ``"stance_feet"`` when
+    given; a file without it was trained with "base", every π_L's before the option existed.
     """
     state, act_name, act_param = _actor_state(runner_or_policy)
     if act_name is None:
@@ -283,7 +291,7 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activati
     obs_eps = float(getattr(getattr(policy, "obs_normalizer", None), "eps", obs_eps))
     linear = sorted(int(k.split(".")[1]) for k in state if k.startswith("mlp.") and k.endswith(".weight"))
     dims = [state[f"mlp.{linear[0]}.weight"].shape[1]] + [state[f"mlp.{i}.weight"].shape[0] for i in linear]
-    actor = DeployedActor(dims, act_name, act_param, obs_eps, obs_groups)
+    actor = DeployedActor(dims, act_name, act_param, obs_eps, obs_groups, stance_feet or "base")
     # Linear layers sit at even indices in both, so the keys match directly
     actor.mlp.load_state_dict({k[len("mlp."):]: v for k, v in state.items() if k.startswith("mlp.")})
     if "obs_normalizer._mean" in state:
@@ -308,6 +316,7 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activati
         # training-time exploration std, for reference only; the deployed actor outputs the mean
         "train_std": state[std_key].detach().clone() if std_key else None,
         **({"variant": variant} if variant is not None else {}),
+        **({"stance_feet": stance_feet} if stance_feet is not None else {}),
     }, path)
     return actor
 
@@ -315,12 +324,13 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activati
 def load_actor(path: str | os.PathLike, map_location: str = "cpu") -> nn.Module:
     """Load an ``export_actor`` file with torch alone. Input ``(N, obs_dim)``, output ``(N, num_actions)``.
 
-    It exposes ``.obs_dim``, ``.num_actions`` and ``.obs_groups`` (concatenate those groups in order).
+    It exposes ``.obs_dim``, ``.num_actions``, ``.obs_groups`` (concatenate those groups in order) and
+    ``.stance_feet`` (the scheduler setting its inputs were trained with).
     """
     blob = torch.load(path, map_location=map_location, weights_only=True)
     if blob.get("format") != EXPORT_FORMAT:
         raise ValueError(f"{path}: not an {EXPORT_FORMAT} file")
     actor = DeployedActor(blob["layer_dims"], blob["activation"], blob["activation_param"], blob["obs_eps"],
-                          blob["obs_groups"])
+                          blob["obs_groups"], blob.get("stance_feet", "base"))
     actor.load_state_dict(blob["state_dict"])
     return actor.eval()

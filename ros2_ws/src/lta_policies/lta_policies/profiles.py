@@ -143,7 +143,8 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
     n = len(commands.modes)
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed,
                                             episode_seconds=seconds + 1.0, terrain=terrain,
-                                            randomization=NOMINAL), commands=commands)
+                                            randomization=NOMINAL, stance_feet=actor.stance_feet),
+                        commands=commands)
     steps = int(round(seconds / env.dt))
     keys = ("v_cmd", "v_actual", "cot", "torque_saturation", "external_work", "contact_error", "gait",
             "base_height", "tilt", "base_rate", "foot_height", "base_x", "commanded_gait", "in_transition",

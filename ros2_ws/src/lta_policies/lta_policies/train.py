@@ -45,6 +45,7 @@ from pathlib import Path
 
 import torch
 
+from lta_bgs.scheduler import STANCE_FEET
 from lta_policies.commands import CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
@@ -207,10 +208,19 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the share of commands with v_x = 0 (turning, stepping in place or sideways), over "
                              "the recipe's; raise it when a policy drifts at standstill in the moving gaits "
                              f"(default: the recipe's, {CommandConfig().zero_speed_share})")
+    parser.add_argument("--fast-share", type=float, metavar="F",
+                        help="the share of moving commands with v_x from the top quarter of the gait's range, "
+                             "so that top speeds are trained as often as slow ones (default: the recipe's, "
+                             f"{CommandConfig().fast_share})")
     parser.add_argument("--backward-fraction", type=float, metavar="B",
                         help="also ask for v_x < 0: v_x ~ U(-B x_max, x_max) instead of U(0, x_max), so that "
                              "standstill lies inside the trained range (default: the recipe's, "
                              f"{CommandConfig().backward_fraction})")
+    parser.add_argument("--stance-feet", choices=STANCE_FEET,
+                        help="where the scheduler holds a stance foot's reference: base (relative to the base, "
+                             "which charges r_f for the distance the base moves over a stance) or ground (where "
+                             "it landed: the paper's world-frame references); recorded in the policy file, which "
+                             "evaluation and the stack then run with (default: base; a resumed run keeps its own)")
     parser.add_argument("--critic-warmup", type=int, metavar="K",
                         help="iterations that train the critic alone before the actor moves (default: "
                              f"{DEFAULT_CRITIC_WARMUP} from deployment weights, else 0)")
@@ -243,6 +253,17 @@ def resumed_recipe(run_dir: Path, asked: str | None, parser: argparse.ArgumentPa
     if asked is not None and asked != recipe:
         parser.error(f"--resume {run_dir}: that run trains the {recipe!r} recipe, not {asked!r}")
     return recipe
+
+
+def resumed_stance_feet(run_dir: Path, asked: str | None, parser: argparse.ArgumentParser) -> str:
+    """The scheduler's stance_feet a resumed run continues with: its own (π_L's inputs mean what
+    they meant); asking for the other one is an error."""
+    sessions = run_sessions(run_dir)
+    own = sessions[-1].get("stance_feet", "base") if sessions else (asked or "base")
+    if asked is not None and asked != own:
+        parser.error(f"--resume {run_dir}: that run trains with --stance-feet {own}, not {asked}; "
+                     "start a new run from its checkpoint with --init-from")
+    return own
 
 
 def write_session(path: Path, session: dict, new: bool) -> None:
@@ -287,7 +308,7 @@ def stop_on_sigterm() -> None:
 def command_overrides(commands: CommandConfig, args: argparse.Namespace,
                       parser: argparse.ArgumentParser) -> CommandConfig:
     """The recipe's commands with the shares given on the command line; a bad value is a usage error."""
-    given = {name: getattr(args, name) for name in ("zero_speed_share", "backward_fraction")
+    given = {name: getattr(args, name) for name in ("zero_speed_share", "fast_share", "backward_fraction")
              if getattr(args, name) is not None}
     try:
         return replace(commands, **given)
@@ -351,6 +372,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"no model_<it>.pt checkpoint in {args.resume}")
         run_dir = args.resume
         args.recipe = resumed_recipe(run_dir, args.recipe, parser)
+        args.stance_feet = resumed_stance_feet(run_dir, args.stance_feet, parser)
         if args.seed is None:   # the run's own seed, as its first session had it
             args.seed = next((int(s["seed"]) for s in run_sessions(run_dir) if s.get("seed") is not None), 0)
     else:
@@ -375,7 +397,7 @@ def main(argv: list[str] | None = None) -> int:
                                                         velocity_linear=args.velocity_linear,
                                                         swing_height_scale=args.swing_height_scale,
                                                         swing_height_floor=args.swing_height_floor),
-                                  flat_share=args.flat_share)
+                                  flat_share=args.flat_share, stance_feet=args.stance_feet or "base")
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
@@ -415,8 +437,9 @@ def main(argv: list[str] | None = None) -> int:
         "entropy_coef": args.entropy_coef, "velocity_scale": args.velocity_scale,
         "velocity_linear": args.velocity_linear,
         "flat_share": args.flat_share, "zero_speed_share": commands.zero_speed_share,
-        "backward_fraction": commands.backward_fraction, "swing_height_scale": args.swing_height_scale,
-        "swing_height_floor": args.swing_height_floor,
+        "fast_share": commands.fast_share, "backward_fraction": commands.backward_fraction,
+        "swing_height_scale": args.swing_height_scale,
+        "swing_height_floor": args.swing_height_floor, "stance_feet": env_cfg.stance_feet,
         "started_at": round(started, 1),
         "end_iteration": None,   # filled in when the session ends; a killed session keeps None
     }
@@ -434,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
     if not lead:
         return 0
     runner.save(str(run_dir / f"model_{runner.current_learning_iteration}.pt"))
-    export_actor(runner, run_dir / "actor.pt", variant=args.variant)
+    export_actor(runner, run_dir / "actor.pt", variant=args.variant, stance_feet=env_cfg.stance_feet)
 
     physics_share = env.timing["physics"] / max(sum(env.timing.values()), 1e-9)
     session.update({**session_totals(runner, start_iteration, samples_per_iteration, wall),

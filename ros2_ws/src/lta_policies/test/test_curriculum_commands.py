@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from lta_bgs.gaits import NUM_GAITS, STAND, TROT
-from lta_policies.commands import WIDE_COMMANDS, CommandConfig, RandomCommands
+from lta_policies.commands import FAST_FLOOR, WIDE_COMMANDS, CommandConfig, RandomCommands
 from lta_policies.curriculum import (DEMOTE_ABOVE_ERROR, NUM_LEVELS, PROMOTE_BELOW_CONTACT_ERROR, PROMOTE_BELOW_ERROR,
                                     TerrainCurriculum)
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
@@ -170,6 +170,18 @@ def test_backward_commands_reach_a_fraction_of_each_gaits_range():
     assert _sample(WIDE_COMMANDS)[0][:, 0].min() >= 0.0    # the recipes' default: forward only
 
 
+def test_a_fast_share_draws_that_share_from_the_top_quarter_of_each_gaits_range():
+    def top_quarter(fast_share):
+        cfg = dataclasses.replace(WIDE_COMMANDS, fast_share=fast_share, zero_speed_share=0.0)
+        commands = RandomCommands(20000, 0.01, np.random.default_rng(5), cfg)
+        commands.update(np.zeros(20000))
+        fraction = commands.v_to[:, 0]            # the drawn fraction of the gait's range
+        assert fraction.min() >= 0.0 and fraction.max() <= 1.0
+        return np.mean(fraction >= FAST_FLOOR)
+    assert abs(top_quarter(0.0) - (1 - FAST_FLOOR)) < 0.015
+    assert abs(top_quarter(0.4) - (0.4 + 0.6 * (1 - FAST_FLOOR))) < 0.015   # the share, plus uniform's quarter
+
+
 def test_the_ranges_widen_only_while_the_episodes_track_their_commands():
     commands = RandomCommands(4, 0.01, np.random.default_rng(4), WIDE_COMMANDS)
     assert commands.reach == WIDE_COMMANDS.initial_reach == 0.6
@@ -217,6 +229,6 @@ def test_command_ranges_are_checked():
         CommandConfig(lateral_share=1.5)
     with pytest.raises(ValueError, match="initial_reach"):
         CommandConfig(initial_reach=0.0)
-    for share in ("zero_speed_share", "backward_fraction"):
+    for share in ("zero_speed_share", "fast_share", "backward_fraction"):
         with pytest.raises(ValueError, match=share):
             CommandConfig(**{share: -0.1})

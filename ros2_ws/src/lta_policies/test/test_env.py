@@ -91,10 +91,12 @@ def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
     assert record["command"].endswith("--runs-dir " + str(tmp_path)) and "trot" in record["evaluation"]["gaits"]
     assert "command_reach" not in record["stages"][-1]   # Table 4's commands: no curriculum
 
-    # Fine-tuning from a checkpoint: a new run whose provenance traces back to the first.
+    # Fine-tuning from a checkpoint: a new run whose provenance traces back to the first, here with
+    # the stance-foot references on the ground, which the shipped file then carries.
     tuned_dir = tmp_path / "tuned"
     assert train_main(["locomotion", "--envs", "8", "--steps", "8", "--iterations", "1", "--threads", "1",
-                       "--init-from", str(run / "model_1.pt"), "--runs-dir", str(tuned_dir)]) == 0
+                       "--init-from", str(run / "model_1.pt"), "--stance-feet", "ground",
+                       "--runs-dir", str(tuned_dir)]) == 0
     (tuned,) = tuned_dir.iterdir()
     assert ship_main([str(tuned), "--out-dir", str(tmp_path / "ship"), "--name", "tuned",
                       "--robots-per-gait", "1", "--seconds", "1"]) == 0
@@ -103,6 +105,8 @@ def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
     # rsl_rl numbers the first iteration of a resumed run like the checkpoint it loaded.
     assert record["iteration"] == 1 and record["samples"] == 3 * 8 * 8
     assert "--init-from" in record["stages"][1]["command"]
+    assert [s["stance_feet"] for s in record["stages"]] == ["base", "ground"]
+    assert load_actor(tmp_path / "ship" / "tuned.pt").stance_feet == "ground"
 
 
 def test_fig3a_protocol_writes_the_papers_columns(tmp_path):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 import torch
 
@@ -53,7 +55,6 @@ def test_an_unknown_variant_is_refused():
 
 
 def test_a_pi_G_trained_with_another_pi_L_is_named_and_one_without_a_record_is_not(tmp_path):
-    import json
     import shutil
 
     from lta_policies.policy_file import file_sha256, partner_mismatch
@@ -94,6 +95,32 @@ def test_export_records_the_variant_and_the_file_still_loads(tmp_path):
         torch.testing.assert_close(load_actor(path)(obs), expected)
         assert torch.load(path, weights_only=True).get("variant") == variant
     assert "variant" not in torch.load(tmp_path / "None.pt", weights_only=True)   # as files were before
+
+
+def test_a_file_records_its_stance_feet_and_a_checkpoint_has_its_runs(tmp_path):
+    from lta_policies.evaluate import actor_from_file
+    from lta_policies.policy_file import checkpoint_stance_feet
+    from lta_policies.ppo_config import export_actor, load_actor
+
+    assert load_actor(SHIPPED_LOCOMOTION_POLICY).stance_feet == "base"   # a file from before the option
+    state = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)["state_dict"]
+    checkpoint = {"actor_state_dict": {"obs_normalizer._mean": state["obs_mean"], "obs_normalizer._std": state["obs_std"],
+                                       **{k: v for k, v in state.items() if k.startswith("mlp.")}}}
+    export_actor(checkpoint, tmp_path / "ground.pt", stance_feet="ground")
+    assert load_actor(tmp_path / "ground.pt").stance_feet == "ground"
+    with pytest.raises(ValueError, match="stance_feet must be one of base, ground"):
+        export_actor(checkpoint, None, stance_feet="world")
+    run = tmp_path / "run"
+    run.mkdir()
+    torch.save(checkpoint, run / "model_5.pt")
+    assert checkpoint_stance_feet(run / "model_5.pt") == "base"          # no config.json
+    (run / "config.json").write_text(json.dumps({"env": {"variant": "bio"}}))
+    assert checkpoint_stance_feet(run / "model_5.pt") == "base"          # a run from before the option
+    (run / "config.json").write_text(json.dumps({"env": {"variant": "bio", "stance_feet": "ground"}}))
+    assert actor_from_file(run / "model_5.pt").stance_feet == "ground"
+    (run / "config.json").write_text("{broken")
+    with pytest.raises(ValueError, match="is not a training record"):
+        checkpoint_stance_feet(run / "model_5.pt")
 
 
 def test_the_shipped_policy_is_bio_by_its_record():

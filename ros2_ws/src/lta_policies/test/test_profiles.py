@@ -69,3 +69,14 @@ def test_fig3c_writes_its_plot_and_figures(tmp_path, capsys):
     assert (out / "fig3c_bio.png").stat().st_size > 10_000
     assert result["distance_m"] > 0.3 and 0.2 < result["base_height_mean"] < 0.4 and "authors" not in result
     assert "fig3c_bio.md" in capsys.readouterr().out
+
+
+def test_a_policy_is_replayed_with_the_stance_feet_it_was_trained_with():
+    actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
+    commands = lambda: profiles.ReplayCommands(np.zeros(1), np.full((1, 1, 3), 0.5), np.full(1, TROT))  # noqa: E731
+    for stance_feet in ("base", "ground"):
+        actor.stance_feet = stance_feet
+        seen = []
+        profiles.replay(actor, "bio", "flat", commands(), 0.02, seed=0, threads=1,
+                        before_step=lambda env: seen.append(env.scheduler.params.stance_feet))
+        assert seen and set(seen) == {stance_feet}

@@ -54,14 +54,16 @@ def test_velocity_scale_and_slope_reach_the_reward_and_the_provenance(tmp_path, 
 
 def test_command_shares_reach_the_commands_and_the_provenance(tmp_path, capsys):
     assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--zero-speed-share", "0.3",
-                       "--backward-fraction", "0.25", "--runs-dir", str(tmp_path)]) == 0
+                       "--fast-share", "0.2", "--backward-fraction", "0.25", "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
     session = json.loads((run / "provenance.json").read_text())["sessions"][0]
     assert session["zero_speed_share"] == 0.3 and session["backward_fraction"] == 0.25
+    assert session["fast_share"] == 0.2
     commands = json.loads((run / "config.json").read_text())["env"]["commands"]
     assert commands["zero_speed_share"] == 0.3 and commands["backward_fraction"] == 0.25
+    assert commands["fast_share"] == 0.2
     assert commands["lateral_share"] == 0.5   # the recipe's otherwise
-    for flag in ("--zero-speed-share", "--backward-fraction"):
+    for flag in ("--zero-speed-share", "--fast-share", "--backward-fraction"):
         for bad in ("-0.1", "1.5", "nan"):
             with pytest.raises(SystemExit):
                 train_main([*SMALL, "--iterations", "1", flag, bad, "--runs-dir", str(tmp_path / "refused")])
@@ -88,6 +90,22 @@ def test_a_resume_keeps_the_runs_seed_unless_told_another(tmp_path):
     assert train_main([*SMALL, "--iterations", "1", "--resume", str(run), "--seed", "6"]) == 0
     sessions = json.loads((run / "provenance.json").read_text())["sessions"]
     assert [s["seed"] for s in sessions] == [5, 5, 6]
+
+
+def test_stance_feet_reach_the_scheduler_the_record_and_the_policy_file_and_a_resume_keeps_them(tmp_path, capsys):
+    from lta_policies.evaluate import actor_from_file
+
+    assert train_main([*SMALL, "--iterations", "1", "--stance-feet", "ground", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert train_main([*SMALL, "--iterations", "1", "--resume", str(run)]) == 0
+    sessions = json.loads((run / "provenance.json").read_text())["sessions"]
+    assert [s["stance_feet"] for s in sessions] == ["ground", "ground"]
+    assert json.loads((run / "config.json").read_text())["env"]["stance_feet"] == "ground"
+    assert actor_from_file(run / "actor.pt").stance_feet == "ground"
+    with pytest.raises(SystemExit):
+        train_main([*SMALL, "--iterations", "1", "--resume", str(run), "--stance-feet", "base"])
+    assert "that run trains with --stance-feet ground, not base" in capsys.readouterr().err
+    assert len(json.loads((run / "provenance.json").read_text())["sessions"]) == 2
 
 
 def test_swing_height_scale_reaches_the_reward_and_the_provenance(tmp_path, capsys):
