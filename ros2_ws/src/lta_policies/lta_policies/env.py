@@ -31,6 +31,7 @@ from lta_policies.metrics import contact_error, stability_error, velocity_error
 from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation, non_finite_terms
 from lta_core import constants as C
 from lta_sim.backend import MujocoBackend
+from lta_sim.terrain import CURRICULUM_MAX_HEIGHTS, FRACTAL_MAX_HEIGHT
 from lta_core.state import GroundTruth, SensorData, merge_rows
 
 HIP_JOINTS = np.arange(0, C.NUM_JOINTS, 3)
@@ -69,6 +70,11 @@ class LocomotionEnvConfig:
     terrain: str = "flat"
     # With "curriculum": the share of robots held on its flat band (lta_policies.curriculum; ours).
     flat_share: float = 0.0
+    # With "curriculum": |v_x| [m/s] a robot on a band rougher than h1 is commanded at most (ours;
+    # None: no cap). A blind π_L asked to run on rough bands learns there that running falls, and
+    # then runs slowly everywhere (session 11: top speed 1.0-1.6 m/s of 2.5, from one checkpoint to
+    # the next). Up to h1 the top speeds stay: issue 12 asks for stops from 2.5 m/s there.
+    rough_speed_limit: float | None = None
     commands: CommandConfig = field(default_factory=CommandConfig)
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     weights: rewards.RewardWeights = field(default_factory=rewards.RewardWeights)
@@ -87,6 +93,9 @@ class LocomotionEnvConfig:
             raise ValueError(f"unknown variant '{self.variant}'; valid: {', '.join(VARIANTS)}")
         if self.num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
+        if self.rough_speed_limit is not None and not (self.rough_speed_limit > 0 and self.terrain == "curriculum"):
+            raise ValueError(f"rough_speed_limit must be a speed > 0 on the curriculum terrain, got "
+                             f"{self.rough_speed_limit} on {self.terrain!r}")
 
 
 def yaw_of(quaternion: np.ndarray) -> np.ndarray:
@@ -322,6 +331,11 @@ class LocomotionEnv:
 
     def _update_commands(self) -> None:
         self.v_cmd, self.gait = self.commands.update(self.time)
+        limit = self.cfg.rough_speed_limit
+        if limit is not None:
+            rough = np.asarray(CURRICULUM_MAX_HEIGHTS)[self.curriculum.levels] > FRACTAL_MAX_HEIGHT["h1"]
+            self.v_cmd = self.v_cmd.copy()   # the command source's own state stays as it was
+            self.v_cmd[rough, 0] = np.clip(self.v_cmd[rough, 0], -limit, limit)
 
     def _estimate(self, active: np.ndarray | None = None) -> EstimatedState:
         if self.cfg.variant == "no_se":

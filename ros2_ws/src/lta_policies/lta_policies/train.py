@@ -204,6 +204,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--flat-share", type=float, default=0.0, metavar="F",
                         help="with a terrain curriculum (recipes rough, robust): the share of robots held on its "
                              "flat band, so that flat ground stays in the training mix (default: 0)")
+    parser.add_argument("--rough-speed-limit", type=float, metavar="V",
+                        help="with a terrain curriculum: command robots on its bands rougher than h1 |v_x| <= V "
+                             "[m/s] at most, so that the top speeds are learnt where they are asked for (default: "
+                             "no limit)")
     parser.add_argument("--zero-speed-share", type=float, metavar="F",
                         help="the share of commands with v_x = 0 (turning, stepping in place or sideways), over "
                              "the recipe's; raise it when a policy drifts at standstill in the moving gaits "
@@ -344,6 +348,9 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("--swing-height-floor needs --swing-height-scale (it shapes that term)")
         if not (math.isfinite(args.swing_height_floor) and args.swing_height_floor > 0.0):
             parser.error(f"--swing-height-floor must be a finite height > 0 [m], got {args.swing_height_floor}")
+    limit = args.rough_speed_limit
+    if limit is not None and not (math.isfinite(limit) and limit > 0):
+        parser.error(f"--rough-speed-limit must be a finite speed > 0 [m/s], got {args.rough_speed_limit}")
     if not (math.isfinite(args.flat_share) and 0.0 <= args.flat_share < 1.0):
         parser.error(f"--flat-share must lie in [0, 1), got {args.flat_share}")
     if not (math.isfinite(args.entropy_coef) and args.entropy_coef >= 0.0):
@@ -380,9 +387,10 @@ def main(argv: list[str] | None = None) -> int:
     args.recipe = args.recipe or DEFAULT_RECIPE
     args.seed = 0 if args.seed is None else args.seed
     commands = command_overrides(RECIPES[args.recipe][1], args, parser)
-    if args.flat_share and RECIPES[args.recipe][0] != "curriculum":   # before the run's directory exists
-        parser.error(f"--flat-share needs a terrain curriculum; the {args.recipe!r} recipe trains on "
-                     f"{RECIPES[args.recipe][0]!r}")
+    for flag, value in (("--flat-share", args.flat_share), ("--rough-speed-limit", args.rough_speed_limit)):
+        if value and RECIPES[args.recipe][0] != "curriculum":   # before the run's directory exists
+            parser.error(f"{flag} needs a terrain curriculum; the {args.recipe!r} recipe trains on "
+                         f"{RECIPES[args.recipe][0]!r}")
     lead = rank == 0  # only rank 0 logs, checkpoints and writes the run's files
     if lead:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -397,7 +405,8 @@ def main(argv: list[str] | None = None) -> int:
                                                         velocity_linear=args.velocity_linear,
                                                         swing_height_scale=args.swing_height_scale,
                                                         swing_height_floor=args.swing_height_floor),
-                                  flat_share=args.flat_share, stance_feet=args.stance_feet or "base")
+                                  flat_share=args.flat_share, rough_speed_limit=args.rough_speed_limit,
+                                  stance_feet=args.stance_feet or "base")
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
@@ -436,7 +445,8 @@ def main(argv: list[str] | None = None) -> int:
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
         "entropy_coef": args.entropy_coef, "velocity_scale": args.velocity_scale,
         "velocity_linear": args.velocity_linear,
-        "flat_share": args.flat_share, "zero_speed_share": commands.zero_speed_share,
+        "flat_share": args.flat_share, "rough_speed_limit": args.rough_speed_limit,
+        "zero_speed_share": commands.zero_speed_share,
         "fast_share": commands.fast_share, "backward_fraction": commands.backward_fraction,
         "swing_height_scale": args.swing_height_scale,
         "swing_height_floor": args.swing_height_floor, "stance_feet": env_cfg.stance_feet,

@@ -220,6 +220,25 @@ def test_on_a_terrain_curriculum_only_the_flat_band_judges_the_command_range():
     assert len(judged) == 1 and len(judged[0]) == 3   # the robot on the top band is not judged
 
 
+def test_robots_on_bands_rougher_than_h1_are_commanded_at_most_the_rough_speed_limit():
+    cfg = dataclasses.replace(WIDE_COMMANDS, initial_reach=1.0, fast_share=1.0, zero_speed_share=0.0,
+                              backward_fraction=0.25)
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=6, threads=1, episode_seconds=0.5, commands=cfg,
+                                            terrain="curriculum", rough_speed_limit=0.8))
+    env.curriculum.levels[:] = [0, 1, 2, 3, 4, NUM_LEVELS - 1]   # levels 0-2: up to h1's roughness
+    source = env.commands
+    fast_on_flat = False
+    for _ in range(40):
+        env.step(torch.zeros(6, 12))
+        assert np.all(np.abs(env.v_cmd[3:, 0]) <= 0.8 + 1e-12)
+        np.testing.assert_array_equal(env.v_cmd[:3], source.v_cmd[:3])   # the flat band's as drawn
+        fast_on_flat |= bool(np.any(env.v_cmd[:3, 0] > 0.8))
+    assert fast_on_flat and np.any(source.v_cmd[3:, 0] > 0.8)           # the source keeps its own
+    for terrain, limit in (("flat", 1.0), ("curriculum", 0.0)):
+        with pytest.raises(ValueError, match="rough_speed_limit must be a speed > 0 on the curriculum terrain"):
+            LocomotionEnvConfig(terrain=terrain, rough_speed_limit=limit)
+
+
 def test_command_ranges_are_checked():
     with pytest.raises(ValueError, match="one per gait"):
         CommandConfig(vx_max_by_gait=(1.0,) * 3, vy_max_by_gait=(0.0,) * 3)

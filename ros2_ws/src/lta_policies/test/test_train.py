@@ -63,6 +63,17 @@ def test_command_shares_reach_the_commands_and_the_provenance(tmp_path, capsys):
     assert commands["zero_speed_share"] == 0.3 and commands["backward_fraction"] == 0.25
     assert commands["fast_share"] == 0.2
     assert commands["lateral_share"] == 0.5   # the recipe's otherwise
+    assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--rough-speed-limit", "1.2",
+                       "--runs-dir", str(tmp_path / "limited")]) == 0
+    (limited,) = (tmp_path / "limited").iterdir()
+    assert json.loads((limited / "provenance.json").read_text())["sessions"][0]["rough_speed_limit"] == 1.2
+    assert json.loads((limited / "config.json").read_text())["env"]["rough_speed_limit"] == 1.2
+    for args, message in ((["--rough-speed-limit", "0"], "--rough-speed-limit must be a finite speed > 0"),
+                          (["--rough-speed-limit", "nan"], "--rough-speed-limit must be a finite speed > 0"),
+                          (["--recipe", "flat", "--rough-speed-limit", "1"], "--rough-speed-limit needs a terrain")):
+        with pytest.raises(SystemExit):
+            train_main([*SMALL, "--iterations", "1", *args, "--runs-dir", str(tmp_path / "refused")])
+        assert message in capsys.readouterr().err
     for flag in ("--zero-speed-share", "--fast-share", "--backward-fraction"):
         for bad in ("-0.1", "1.5", "nan"):
             with pytest.raises(SystemExit):
