@@ -85,7 +85,7 @@ class LocomotionEnvConfig:
     # Replay: every robot follows this command script (lta_policies.commands) instead of Table 4.
     script: tuple[Step, ...] | None = None
     # The scheduler's BGSParams.stance_feet: part of what π_L observes, so a policy is run with
-    # the value it was trained with (``lta_policies.policy_file.policy_stance_feet``).
+    # the value it was trained with (its file's ``stance_feet``: ``ppo_config.load_actor``).
     stance_feet: str = "base"
 
     def __post_init__(self) -> None:

@@ -214,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
                              f"(default: the recipe's, {CommandConfig().zero_speed_share})")
     parser.add_argument("--fast-share", type=float, metavar="F",
                         help="the share of moving commands with v_x from the top quarter of the gait's range, "
-                             "so that top speeds are trained as often as slow ones (default: the recipe's, "
+                             "so that top speeds are trained more often than uniform draws do (default: the recipe's, "
                              f"{CommandConfig().fast_share})")
     parser.add_argument("--backward-fraction", type=float, metavar="B",
                         help="also ask for v_x < 0: v_x ~ U(-B x_max, x_max) instead of U(0, x_max), so that "
