@@ -48,6 +48,15 @@ from lta_bgs.validation import InputDiagnostics, check_command, check_gait_reque
 
 
 STANCE_FEET = ("base", "ground")   # BGSParams.stance_feet
+# Every π_L's before the option existed: a policy or run that records none was trained with it.
+DEFAULT_STANCE_FEET = "base"
+
+
+def check_stance_feet(value: str) -> str:
+    """``value`` if it is one of STANCE_FEET; ValueError naming them otherwise."""
+    if value not in STANCE_FEET:
+        raise ValueError(f"stance_feet must be one of {', '.join(STANCE_FEET)}, got {value!r}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -77,7 +86,7 @@ class BGSParams:
     # still relative to the base, so a stance foot that does not slip is off its reference by
     # the distance the base moved, and r_f charges a trot v^2 T_st^2 / 3 per stance foot: a
     # brake on speed.
-    stance_feet: str = "base"
+    stance_feet: str = DEFAULT_STANCE_FEET
     leg_length: float = constants.LEG_LENGTH  # h of the Froude number and Omega_stab [m]
 
     def __post_init__(self):
@@ -89,8 +98,7 @@ class BGSParams:
                      "swing_height_limit", "leg_length", "stand_entry_speed"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if self.stance_feet not in STANCE_FEET:
-            raise ValueError(f"stance_feet must be one of {', '.join(STANCE_FEET)}, got {self.stance_feet!r}")
+        check_stance_feet(self.stance_feet)
         if not 0.0 <= self.swing_apex <= self.swing_height_limit:
             raise ValueError(f"swing_apex {self.swing_apex} must lie in "
                              f"[0, swing_height_limit={self.swing_height_limit}]")

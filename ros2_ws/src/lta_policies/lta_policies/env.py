@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from lta_bgs.scheduler import BGSParams, GaitOutput, GaitScheduler
+from lta_bgs.scheduler import DEFAULT_STANCE_FEET, BGSParams, GaitOutput, GaitScheduler
 from lta_estimator.estimator import EstimatedState, StateEstimator, truth_state
 from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
@@ -35,6 +35,8 @@ from lta_sim.terrain import CURRICULUM_MAX_HEIGHTS, FRACTAL_MAX_HEIGHT
 from lta_core.state import GroundTruth, SensorData, merge_rows
 
 HIP_JOINTS = np.arange(0, C.NUM_JOINTS, 3)
+# The curriculum bands rougher than h1, where LocomotionEnvConfig.rough_speed_limit holds.
+SPEED_LIMITED_LEVELS = np.asarray(CURRICULUM_MAX_HEIGHTS) > FRACTAL_MAX_HEIGHT["h1"]
 # The critic's privileged observation, in order (name, size); lta_policies.symmetry mirrors it.
 PRIVILEGED_LAYOUT = (("base_linear_velocity_body", 3), ("base_angular_velocity", 3), ("gravity_body", 3),
                      ("base_height", 1), ("foot_contact", 4), ("foot_clearance", 4), ("phase", 4),
@@ -86,7 +88,7 @@ class LocomotionEnvConfig:
     script: tuple[Step, ...] | None = None
     # The scheduler's BGSParams.stance_feet: part of what π_L observes, so a policy is run with
     # the value it was trained with (its file's ``stance_feet``: ``ppo_config.load_actor``).
-    stance_feet: str = "base"
+    stance_feet: str = DEFAULT_STANCE_FEET
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -333,7 +335,7 @@ class LocomotionEnv:
         self.v_cmd, self.gait = self.commands.update(self.time)
         limit = self.cfg.rough_speed_limit
         if limit is not None:
-            rough = np.asarray(CURRICULUM_MAX_HEIGHTS)[self.curriculum.levels] > FRACTAL_MAX_HEIGHT["h1"]
+            rough = SPEED_LIMITED_LEVELS[self.curriculum.levels]
             self.v_cmd = self.v_cmd.copy()   # the command source's own state stays as it was
             self.v_cmd[rough, 0] = np.clip(self.v_cmd[rough, 0], -limit, limit)
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import torch
 
+from lta_bgs.scheduler import DEFAULT_STANCE_FEET
 from lta_policies.observation import VARIANTS, observation_dim
 from lta_policies.ppo_config import EXPORT_FORMAT, load_actor
 from lta_policies.recipes import read_record
@@ -111,7 +112,7 @@ def checkpoint_stance_feet(checkpoint: Path) -> str:
     for a record that cannot be read."""
     config = checkpoint.parent / "config.json"
     env = read_record(config).get("env") if config.is_file() else None
-    return env.get("stance_feet", "base") if isinstance(env, dict) else "base"
+    return env.get("stance_feet", DEFAULT_STANCE_FEET) if isinstance(env, dict) else DEFAULT_STANCE_FEET
 
 
 # --- π_G ------------------------------------------------------------------------------------------

@@ -70,7 +70,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from lta_bgs.scheduler import STANCE_FEET
+from lta_bgs.scheduler import DEFAULT_STANCE_FEET, check_stance_feet
 
 # Actor sees only what the robot can measure; the critic additionally sees simulator-only state.
 ASYMMETRIC_OBS_GROUPS = {"actor": ["policy"], "critic": ["policy", "privileged"]}
@@ -222,12 +222,10 @@ class DeployedActor(nn.Module):
     """Normalizer + MLP: ``mlp((obs - mean) / (std + eps))``, the same arithmetic as rsl_rl's export."""
 
     def __init__(self, layer_dims: list[int], activation: str, act_param: float, obs_eps: float,
-                 obs_groups: list[str], stance_feet: str = "base") -> None:
+                 obs_groups: list[str], stance_feet: str = DEFAULT_STANCE_FEET) -> None:
         super().__init__()
-        if stance_feet not in STANCE_FEET:
-            raise ValueError(f"stance_feet must be one of {', '.join(STANCE_FEET)}, got {stance_feet!r}")
         # The scheduler's BGSParams.stance_feet this π_L observed in training: its β_L's meaning.
-        self.stance_feet = stance_feet
+        self.stance_feet = check_stance_feet(stance_feet)
         self.obs_dim = int(layer_dims[0])
         self.num_actions = int(layer_dims[-1])
         self.obs_eps = float(obs_eps)
@@ -291,7 +289,7 @@ def export_actor(runner_or_policy: Any, path: str | os.PathLike | None, activati
     obs_eps = float(getattr(getattr(policy, "obs_normalizer", None), "eps", obs_eps))
     linear = sorted(int(k.split(".")[1]) for k in state if k.startswith("mlp.") and k.endswith(".weight"))
     dims = [state[f"mlp.{linear[0]}.weight"].shape[1]] + [state[f"mlp.{i}.weight"].shape[0] for i in linear]
-    actor = DeployedActor(dims, act_name, act_param, obs_eps, obs_groups, stance_feet or "base")
+    actor = DeployedActor(dims, act_name, act_param, obs_eps, obs_groups, stance_feet or DEFAULT_STANCE_FEET)
     # Linear layers sit at even indices in both, so the keys match directly
     actor.mlp.load_state_dict({k[len("mlp."):]: v for k, v in state.items() if k.startswith("mlp.")})
     if "obs_normalizer._mean" in state:
@@ -331,6 +329,6 @@ def load_actor(path: str | os.PathLike, map_location: str = "cpu") -> nn.Module:
     if blob.get("format") != EXPORT_FORMAT:
         raise ValueError(f"{path}: not an {EXPORT_FORMAT} file")
     actor = DeployedActor(blob["layer_dims"], blob["activation"], blob["activation_param"], blob["obs_eps"],
-                          blob["obs_groups"], blob.get("stance_feet", "base"))
+                          blob["obs_groups"], blob.get("stance_feet", DEFAULT_STANCE_FEET))
     actor.load_state_dict(blob["state_dict"])
     return actor.eval()

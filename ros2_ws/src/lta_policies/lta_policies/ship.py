@@ -27,6 +27,7 @@ from pathlib import Path
 
 import torch
 
+from lta_bgs.scheduler import DEFAULT_STANCE_FEET
 from lta_policies import DATA_DIR
 from lta_policies.evaluate import evaluate, format_result
 from lta_policies.ppo_config import export_actor
@@ -86,7 +87,7 @@ def lineage(run_dir: Path, end_iteration: int, root_command: str | None) -> list
             # `run`'s backward /cmd_vel limit, as its run last trained (absent: the recipe's).
             **({"backward_fraction": sessions[-1]["backward_fraction"]}
                if sessions and sessions[-1].get("backward_fraction") is not None else {}),
-            "stance_feet": config["env"].get("stance_feet", "base"),
+            "stance_feet": config["env"].get("stance_feet", DEFAULT_STANCE_FEET),
         })
         init_from = first.get("init_from")
         run_dir = Path(init_from).parent if init_from else None
@@ -140,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     weights = args.out_dir / f"{args.name}.pt"
-    export_actor(blob, weights, variant=env_cfg["variant"], stance_feet=env_cfg.get("stance_feet", "base"))
+    export_actor(blob, weights, variant=env_cfg["variant"], stance_feet=env_cfg.get("stance_feet", DEFAULT_STANCE_FEET))
     result = evaluate(weights, env_cfg["variant"], args.robots_per_gait, args.seconds, seed=123, threads=args.threads)
     print(format_result(result))
     fig3a = None

@@ -45,7 +45,7 @@ from pathlib import Path
 
 import torch
 
-from lta_bgs.scheduler import STANCE_FEET
+from lta_bgs.scheduler import DEFAULT_STANCE_FEET, STANCE_FEET
 from lta_policies.commands import CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
@@ -250,22 +250,14 @@ def run_sessions(run_dir: Path) -> list[dict]:
     return json.loads(provenance.read_text())["sessions"] if provenance.is_file() else []
 
 
-def resumed_recipe(run_dir: Path, asked: str | None, parser: argparse.ArgumentParser) -> str:
-    """The recipe a resumed run continues with: its own; asking for another one is an error."""
+def resumed_setting(run_dir: Path, key: str, asked: str | None, default: str,
+                    parser: argparse.ArgumentParser) -> str:
+    """A setting a resumed run continues with (its recipe, its stance_feet): its last session's,
+    ``default`` for sessions from before it was recorded; asking for another one is an error."""
     sessions = run_sessions(run_dir)
-    recipe = sessions[-1].get("recipe", DEFAULT_RECIPE) if sessions else (asked or DEFAULT_RECIPE)
-    if asked is not None and asked != recipe:
-        parser.error(f"--resume {run_dir}: that run trains the {recipe!r} recipe, not {asked!r}")
-    return recipe
-
-
-def resumed_stance_feet(run_dir: Path, asked: str | None, parser: argparse.ArgumentParser) -> str:
-    """The scheduler's stance_feet a resumed run continues with: its own (π_L's inputs mean what
-    they meant); asking for the other one is an error."""
-    sessions = run_sessions(run_dir)
-    own = sessions[-1].get("stance_feet", "base") if sessions else (asked or "base")
+    own = sessions[-1].get(key, default) if sessions else (asked or default)
     if asked is not None and asked != own:
-        parser.error(f"--resume {run_dir}: that run trains with --stance-feet {own}, not {asked}; "
+        parser.error(f"--resume {run_dir}: that run trains with --{key.replace('_', '-')} {own}, not {asked}; "
                      "start a new run from its checkpoint with --init-from")
     return own
 
@@ -378,8 +370,8 @@ def main(argv: list[str] | None = None) -> int:
         if checkpoint is None:
             parser.error(f"no model_<it>.pt checkpoint in {args.resume}")
         run_dir = args.resume
-        args.recipe = resumed_recipe(run_dir, args.recipe, parser)
-        args.stance_feet = resumed_stance_feet(run_dir, args.stance_feet, parser)
+        args.recipe = resumed_setting(run_dir, "recipe", args.recipe, DEFAULT_RECIPE, parser)
+        args.stance_feet = resumed_setting(run_dir, "stance_feet", args.stance_feet, DEFAULT_STANCE_FEET, parser)
         if args.seed is None:   # the run's own seed, as its first session had it
             args.seed = next((int(s["seed"]) for s in run_sessions(run_dir) if s.get("seed") is not None), 0)
     else:
@@ -406,7 +398,7 @@ def main(argv: list[str] | None = None) -> int:
                                                         swing_height_scale=args.swing_height_scale,
                                                         swing_height_floor=args.swing_height_floor),
                                   flat_share=args.flat_share, rough_speed_limit=args.rough_speed_limit,
-                                  stance_feet=args.stance_feet or "base")
+                                  stance_feet=args.stance_feet or DEFAULT_STANCE_FEET)
     env = LocomotionEnv(env_cfg)
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
