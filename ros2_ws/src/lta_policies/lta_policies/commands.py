@@ -79,6 +79,9 @@ class CommandConfig:
     # (ours; 0: uniform). Uniform draws leave few samples near a gait's top speed, and a policy
     # that meets them rarely learns that running slower costs little (top speed 1.3 of 2.5 m/s).
     fast_share: float = 0.0
+    # Relative weights of the gaits when one is drawn, one per gait (ours; None: uniform, Table 4).
+    # A gait that falls more often than the others (pronk on h3) gets more of the samples.
+    gait_weights: tuple[float, ...] | None = None
     # Per-gait ranges (ours; None: Table 4's vx_range for every gait and no v_y). Given, a command
     # is drawn as a fraction u of the range, v_x = u_x max_x[gait], v_y = u_y max_y[gait] with
     # u_x ~ U(0, 1) and u_y ~ U(-1, 1) for a share ``lateral_share`` of the commands (else 0),
@@ -100,6 +103,11 @@ class CommandConfig:
             value = getattr(self, name)
             if value is not None and (len(value) != NUM_GAITS or min(value) < 0):
                 raise ValueError(f"{name} needs {NUM_GAITS} non-negative speeds, one per gait, got {value}")
+        weights = self.gait_weights
+        if weights is not None and (len(weights) != NUM_GAITS or not all(math.isfinite(w) and w >= 0 for w in weights)
+                                    or sum(weights) <= 0):
+            raise ValueError(f"gait_weights needs {NUM_GAITS} finite weights >= 0, one per gait, not all 0, "
+                             f"got {weights}")
         if (self.vx_max_by_gait is None) != (self.vy_max_by_gait is None):
             raise ValueError("vx_max_by_gait and vy_max_by_gait come together")
         if not 0.0 <= self.lateral_share <= 1.0:
@@ -148,7 +156,7 @@ WIDE_COMMANDS = CommandConfig(
 
 class RandomCommands:
     """Table 4: v_x ~ U(0, 1.5), ω_z ~ U(-1, 1) reached over t_acc ~ U(0, 0.5) s, gaits uniform
-    (or per-gait ranges, see ``CommandConfig``).
+    (or weighted, and per-gait ranges, see ``CommandConfig``).
 
     ``held_gaits``: robot i holds gait held_gaits[i % len] instead (evaluation).
     """
@@ -201,7 +209,11 @@ class RandomCommands:
         new_gait = (t >= self.next_gait_time) & (self.held is None)
         if new_gait.any():
             ids = np.flatnonzero(new_gait)
-            self.gait[ids] = rng.integers(0, NUM_GAITS, len(ids))
+            if cc.gait_weights is None:   # a run without weights keeps its random stream
+                self.gait[ids] = rng.integers(0, NUM_GAITS, len(ids))
+            else:
+                weights = np.asarray(cc.gait_weights, dtype=float)
+                self.gait[ids] = rng.choice(NUM_GAITS, len(ids), p=weights / weights.sum())
             self.next_gait_time[ids] = t[ids] + rng.uniform(*cc.gait_period_range, len(ids))
         new_cmd = t >= self.next_command_time
         if new_cmd.any():

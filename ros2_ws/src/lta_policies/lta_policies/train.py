@@ -45,6 +45,7 @@ from pathlib import Path
 
 import torch
 
+from lta_bgs.gaits import NUM_GAITS, parse_gait
 from lta_bgs.scheduler import DEFAULT_STANCE_FEET, STANCE_FEET
 from lta_policies.commands import CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
@@ -216,6 +217,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the share of moving commands with v_x from the top quarter of the gait's range, "
                              "so that top speeds are trained more often than uniform draws do (default: the recipe's, "
                              f"{CommandConfig().fast_share})")
+    parser.add_argument("--gait-weight", action="append", default=[], metavar="GAIT=W",
+                        help="draw GAIT W times as often as a gait not named (repeatable, e.g. --gait-weight "
+                             "pronk=2), so that a gait that falls more gets more of the samples (default: every "
+                             "gait alike, Table 4)")
     parser.add_argument("--backward-fraction", type=float, metavar="B",
                         help="also ask for v_x < 0: v_x ~ U(-B x_max, x_max) instead of U(0, x_max), so that "
                              "standstill lies inside the trained range (default: the recipe's, "
@@ -301,11 +306,30 @@ def stop_on_sigterm() -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
+def gait_weights(pairs: list[str], parser: argparse.ArgumentParser) -> tuple[float, ...]:
+    """The weights of --gait-weight GAIT=W, one per gait, 1 for a gait not named."""
+    weights = [1.0] * NUM_GAITS
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        try:
+            gait, weight = parse_gait(name), float(value)
+        except ValueError as error:
+            parser.error(f"--gait-weight {pair}: {error if sep else 'expected GAIT=W'}")
+        if not (math.isfinite(weight) and weight >= 0):
+            parser.error(f"--gait-weight {pair}: the weight must be a finite number >= 0")
+        weights[gait] = weight
+    if sum(weights) == 0:
+        parser.error("--gait-weight: at least one gait needs a weight > 0")
+    return tuple(weights)
+
+
 def command_overrides(commands: CommandConfig, args: argparse.Namespace,
                       parser: argparse.ArgumentParser) -> CommandConfig:
     """The recipe's commands with the shares given on the command line; a bad value is a usage error."""
     given = {name: getattr(args, name) for name in ("zero_speed_share", "fast_share", "backward_fraction")
              if getattr(args, name) is not None}
+    if args.gait_weight:
+        given["gait_weights"] = gait_weights(args.gait_weight, parser)
     try:
         return replace(commands, **given)
     except ValueError as error:
@@ -440,6 +464,7 @@ def main(argv: list[str] | None = None) -> int:
         "flat_share": args.flat_share, "rough_speed_limit": args.rough_speed_limit,
         "zero_speed_share": commands.zero_speed_share,
         "fast_share": commands.fast_share, "backward_fraction": commands.backward_fraction,
+        "gait_weights": commands.gait_weights,
         "swing_height_scale": args.swing_height_scale,
         "swing_height_floor": args.swing_height_floor, "stance_feet": env_cfg.stance_feet,
         "started_at": round(started, 1),

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 import torch
 
-from lta_bgs.gaits import NUM_GAITS, STAND, TROT
+from lta_bgs.gaits import NUM_GAITS, PRONK, STAND, TROT
 from lta_policies.commands import FAST_FLOOR, WIDE_COMMANDS, CommandConfig, RandomCommands
 from lta_policies.curriculum import (DEMOTE_ABOVE_ERROR, NUM_LEVELS, PROMOTE_BELOW_CONTACT_ERROR, PROMOTE_BELOW_ERROR,
                                     TerrainCurriculum)
@@ -251,3 +252,17 @@ def test_command_ranges_are_checked():
     for share in ("zero_speed_share", "fast_share", "backward_fraction"):
         with pytest.raises(ValueError, match=share):
             CommandConfig(**{share: -0.1})
+
+
+def test_gait_weights_draw_each_gait_in_proportion_and_bad_weights_are_refused():
+    weights = (1.0, 1.0, 1.0, 1.0, 3.0, 1.0, 1.0, 0.0)   # pronk three times, hop never
+    commands = RandomCommands(40000, 0.01, np.random.default_rng(6), dataclasses.replace(WIDE_COMMANDS,
+                                                                                        gait_weights=weights))
+    _, gait = commands.update(np.zeros(40000))
+    share = np.bincount(gait, minlength=len(weights)) / len(gait)
+    np.testing.assert_allclose(share, np.asarray(weights) / sum(weights), atol=0.01)
+    uniform = RandomCommands(40000, 0.01, np.random.default_rng(6), WIDE_COMMANDS).update(np.zeros(40000))[1]
+    assert abs(np.mean(uniform == PRONK) - 1 / 8) < 0.01
+    for bad in ((1.0,) * 7, (1.0,) * 7 + (-1.0,), (1.0,) * 7 + (math.nan,), (0.0,) * 8):
+        with pytest.raises(ValueError, match="gait_weights needs 8 finite weights"):
+            CommandConfig(gait_weights=bad)

@@ -10,6 +10,7 @@ import time
 import pytest
 import torch
 
+from lta_bgs.gaits import NAMES
 from lta_policies.train import checkpoint_iterations, main as train_main, make_runner
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 
@@ -80,6 +81,24 @@ def test_command_shares_reach_the_commands_and_the_provenance(tmp_path, capsys):
                 train_main([*SMALL, "--iterations", "1", flag, bad, "--runs-dir", str(tmp_path / "refused")])
             assert f"{flag} must lie in [0, 1]" in capsys.readouterr().err
     assert not (tmp_path / "refused").exists()   # refused before the run's directory was made
+
+
+def test_gait_weights_reach_the_commands_and_the_provenance(tmp_path, capsys):
+    assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--gait-weight", "pronk=2",
+                       "--gait-weight", "Bound=1.5", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    expected = [1.0, 1.0, 1.0, 1.5, 2.0, 1.0, 1.0, 1.0]   # stand trot run bound pronk limp amble hop
+    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["gait_weights"] == expected
+    assert json.loads((run / "config.json").read_text())["env"]["commands"]["gait_weights"] == expected
+    for args, message in ((["--gait-weight", "pronk"], "--gait-weight pronk: expected GAIT=W"),
+                          (["--gait-weight", "gallop=2"], "unknown gait 'gallop'"),
+                          (["--gait-weight", "pronk=-1"], "the weight must be a finite number >= 0"),
+                          (["--gait-weight", "pronk=x"], "--gait-weight pronk=x: could not convert"),
+                          ([f"--gait-weight={name}=0" for name in NAMES], "at least one gait needs a weight > 0")):
+        with pytest.raises(SystemExit):
+            train_main([*SMALL, "--iterations", "1", *args, "--runs-dir", str(tmp_path / "refused")])
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "refused").exists()
 
 
 def test_flat_share_needs_a_terrain_curriculum_and_reaches_it(tmp_path, capsys):
