@@ -61,37 +61,57 @@ def session_wall_time(session: dict, end_iteration: int, run_dir: Path) -> float
     return session["wall_time_s"] * min(1.0, max(0.0, share))
 
 
-def lineage(run_dir: Path, end_iteration: int, root_command: str | None) -> list[dict]:
-    """The training stages that led to ``end_iteration`` of ``run_dir``, oldest first."""
+def trained_it(session: dict, end_iteration: int, checkpoint: Path | None) -> bool:
+    """Whether a training session is part of the checkpoint at ``end_iteration``: it began before
+    the checkpoint was written. (A session resumed at iteration k trains k again, so k alone does
+    not tell; without the file, a session that began at or before the checkpoint's iteration.)"""
+    if checkpoint is not None and checkpoint.is_file() and "started_at" in session:
+        return session["started_at"] < checkpoint.stat().st_mtime
+    return session["start_iteration"] <= end_iteration
+
+
+def lineage(run_dir: Path, end_iteration: int, root_command: str | None, checkpoint: Path | None = None) -> list[dict]:
+    """The training stages that led to ``end_iteration`` of ``run_dir`` (its file ``checkpoint``),
+    oldest first: one per training session (a resumed run has several, each with its own command
+    and commit)."""
     stages = []
     while run_dir is not None:
         config = json.loads((run_dir / "config.json").read_text())
         provenance = run_dir / "provenance.json"
         sessions = json.loads(provenance.read_text())["sessions"] if provenance.exists() else []
-        first = sessions[0] if sessions else {}
-        start = first.get("start_iteration", 0)
-        saved = [i for i in checkpoint_iterations(run_dir) if i <= end_iteration]
-        last = run_dir / f"model_{saved[-1]}.pt" if saved else None
-        if sessions:  # a session that ran past the checkpoint counts pro rata
-            wall = sum(session_wall_time(x, end_iteration, run_dir) for x in sessions)
-        else:
-            wall = last.stat().st_mtime - (run_dir / "config.json").stat().st_mtime if last else 0.0
+        sessions = [x for x in sessions if trained_it(x, end_iteration, checkpoint)]
         steps = config["env"]["num_envs"] * config["runner"]["num_steps_per_env"]
-        stages.append({
-            "run": run_dir.name, "start_iteration": start, "end_iteration": end_iteration,
-            # A resumed run re-numbers its first iteration like the checkpoint it loaded: + 1.
-            "samples": (end_iteration - start + 1) * steps, "wall_time_s": round(wall, 1),
-            "seed": config["env"]["seed"], "commit": run_commit(run_dir),
-            "command": first.get("command", root_command or "unknown (the run has no provenance.json)"),
-            "recipe": first.get("recipe", DEFAULT_RECIPE),
-            # `run`'s backward /cmd_vel limit, as its run last trained (absent: the recipe's).
-            **({"backward_fraction": sessions[-1]["backward_fraction"]}
-               if sessions and sessions[-1].get("backward_fraction") is not None else {}),
-            "stance_feet": config["env"].get("stance_feet", DEFAULT_STANCE_FEET),
-        })
+        common = {"run": run_dir.name, "stance_feet": config["env"].get("stance_feet", DEFAULT_STANCE_FEET)}
+        run_stages = []
+        if sessions:
+            ends = [x["start_iteration"] for x in sessions[1:]] + [end_iteration]
+            for session, end in zip(sessions, ends):
+                run_stages.append({
+                    **common, "start_iteration": session["start_iteration"], "end_iteration": end,
+                    # A resumed session re-numbers its first iteration like the checkpoint it loaded: + 1.
+                    "samples": (end - session["start_iteration"] + 1) * steps,
+                    "wall_time_s": round(session_wall_time(session, end, run_dir), 1),
+                    "seed": session.get("seed", config["env"]["seed"]),
+                    "commit": session.get("commit") or run_commit(run_dir), "command": session["command"],
+                    "recipe": session.get("recipe", DEFAULT_RECIPE),
+                    # `run`'s backward /cmd_vel limit, as the session trained (absent: the recipe's).
+                    **({"backward_fraction": session["backward_fraction"]}
+                       if session.get("backward_fraction") is not None else {}),
+                })
+        else:   # a run from before provenance.json: one stage, timed by its files
+            saved = [i for i in checkpoint_iterations(run_dir) if i <= end_iteration]
+            last = run_dir / f"model_{saved[-1]}.pt" if saved else None
+            wall = last.stat().st_mtime - (run_dir / "config.json").stat().st_mtime if last else 0.0
+            run_stages.append({
+                **common, "start_iteration": 0, "end_iteration": end_iteration, "samples": (end_iteration + 1) * steps,
+                "wall_time_s": round(wall, 1), "seed": config["env"]["seed"], "commit": run_commit(run_dir),
+                "command": root_command or "unknown (the run has no provenance.json)", "recipe": DEFAULT_RECIPE,
+            })
+        stages += run_stages[::-1]
+        first = sessions[0] if sessions else {}
         init_from = first.get("init_from")
         run_dir = Path(init_from).parent if init_from else None
-        end_iteration = start
+        end_iteration, checkpoint = first.get("start_iteration", 0), Path(init_from) if init_from else None
         if init_from and is_deployment_file(Path(init_from)):
             # Started from shipped weights: their own record holds the stages before.
             record = Path(init_from).with_suffix(".json")
@@ -133,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     env_cfg = config["env"]
     blob = torch.load(checkpoint, map_location="cpu", weights_only=True)
     iteration = int(blob["iter"])
-    stages = lineage(args.run_dir, iteration, args.command)
+    stages = lineage(args.run_dir, iteration, args.command, checkpoint)
     if stages[0]["command"].startswith("unknown") and args.command is None:
         parser.error(f"{stages[0]['run']} has no provenance.json: say how it was trained with --command")
     if (reach := saved_reach(blob)) is not None:
@@ -192,7 +212,7 @@ def ship_gait(args: argparse.Namespace, config: dict, checkpoint: Path) -> int:
     name = args.name or f"pi_G_{settings['variant']}"
     blob = torch.load(checkpoint, map_location="cpu", weights_only=True)
     iteration = int(blob["iter"])
-    stages = lineage(args.run_dir, iteration, args.command)
+    stages = lineage(args.run_dir, iteration, args.command, checkpoint)
     args.out_dir.mkdir(parents=True, exist_ok=True)
     weights = args.out_dir / f"{name}.pt"
     export_actor(blob, weights, obs_groups=["policy"])

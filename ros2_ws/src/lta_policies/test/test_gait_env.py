@@ -155,7 +155,8 @@ def test_train_gait_smoke_run_resumes_and_ships(tmp_path, capsys):
     assert ship_main([str(run), "--out-dir", str(out_dir), "--seconds", "0.1", "--robots", "2", "--threads", "1"]) == 0
     record = json.loads((out_dir / "pi_G_uni.json").read_text())
     assert record["iteration"] == 2 and record["policy"] == "gait" and record["variant"] == "uni"
-    assert [s["run"] for s in record["stages"]] == [run.name] and record["samples"] == 3 * 16
+    # One stage per session; each collected two iterations (a resume re-runs the checkpoint's number).
+    assert [s["run"] for s in record["stages"]] == [run.name] * 2 and record["samples"] == 4 * 16
     assert set(record["evaluation"]["terrains"]) == {"flat", "h2"}
     assert load_gait_policy(out_dir / "pi_G_uni.pt").obs_dim == 74
 

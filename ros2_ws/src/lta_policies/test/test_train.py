@@ -302,12 +302,31 @@ def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, caps
     record = json.loads((tmp_path / "ship" / "pi.json").read_text())
     assert record["stages"][-1]["command_reach"] >= 0.8   # its checkpoint's
     assert record["stages"][-1]["backward_fraction"] == 0.25   # the run's last session's (`run`'s v_x < 0 limit)
+    # Each session of the run is a stage of its own, with its own command.
+    first, resumed = record["stages"][-2:]
+    assert first["run"] == resumed["run"] == run.name and first["backward_fraction"] == 0.0
+    assert "--resume" in resumed["command"] and "--resume" not in first["command"]
+    assert (first["start_iteration"], first["end_iteration"]) == (0, resumed["start_iteration"])
+    assert record["samples"] == sum(stage["samples"] for stage in record["stages"])
     # A new run from that checkpoint (going back to it, say) starts at its levels and reach too.
     assert train_main([*SMALL, "--recipe", "robust", "--iterations", "1", "--init-from", str(checkpoint),
                        "--runs-dir", str(tmp_path / "branch")]) == 0
     assert "curricula restored: terrain (mean level 5.00), commands (reach 0.80)" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         train_main([*SMALL, "--iterations", "2", "--critic-warmup", "2", "--runs-dir", str(tmp_path)])
+
+
+def test_a_session_is_part_of_a_checkpoint_only_if_it_began_before_the_file_was_written(tmp_path):
+    from lta_policies.ship import trained_it
+
+    checkpoint = tmp_path / "model_100.pt"
+    checkpoint.write_bytes(b"")
+    written = checkpoint.stat().st_mtime
+    # Resumed at 100, the same iteration: only the file's time tells whether it trained it.
+    assert trained_it({"start_iteration": 100, "started_at": written - 5}, 100, checkpoint)
+    assert not trained_it({"start_iteration": 100, "started_at": written + 5}, 100, checkpoint)
+    assert trained_it({"start_iteration": 100}, 100, None)             # no file: by the iteration
+    assert not trained_it({"start_iteration": 101}, 100, tmp_path / "gone.pt")
 
 
 def test_a_nan_reward_term_stops_training_naming_it(tmp_path, monkeypatch, capsys):
