@@ -1,8 +1,8 @@
 """Evaluate a trained π_L, or π_G, in the training env (batched, estimator in the loop, no ROS).
 
     python -m lta_policies.evaluate locomotion --policy PATH
-        [--protocol fig3a|fig3b|gaits|fig4|sideways|stops|fig3c] [--variant bio] [--out DIR] [--seed S]
-        [--threads N] [--terrains T1,T2]
+        [--protocol fig3a|fig3b|gaits|fig4|sideways|stops|fig3c|scripts] [--variant bio] [--out DIR]
+        [--seed S] [--threads N] [--terrains T1,T2] [--script FILE ...] [--runs N]
     python -m lta_policies.evaluate gait --protocol fig4|fig5 [--policy [NAME=]PI_G.pt ...] ...
         (π_G: the paper's Figures 4 and 5, lta_policies.evaluate_gait; its options:
         ``python -m lta_policies.evaluate gait --help``)
@@ -25,6 +25,11 @@ tilt error, contact accuracy), the figures the estimator issue asks to re-run wi
 the paper's Figure 4 command with each gait held and with the froude rule on flat and h2; trot
 sideways at ±0.2 and ±0.4 m/s; stops from 1.0, 1.5 and 2.5 m/s; Figure 3c's trot over 0.05 m
 bars. Each prints a markdown table (written to --out too, with a JSON; fig3c also a plot).
+
+``scripts``: command scripts in the ROS stack's format (default: its demo and its profiles:
+sinusoidal speed and yaw, lateral steps, spins, a ramp to 2.5 m/s), one robot each, on h0-h3,
+--runs times with the seeds from --seed on (each its own terrain map): falls, judged from the
+simulator truth until each script's end, and cmd_err, per script and terrain.
 """
 
 from __future__ import annotations
@@ -45,7 +50,7 @@ from lta_policies.observation import VARIANTS
 from lta_policies.metrics import contact_error, velocity_error
 from lta_policies.policy_file import checkpoint_stance_feet
 from lta_policies.ppo_config import export_actor, load_actor
-from lta_policies.profiles import PAPER_DATA
+from lta_policies.profiles import PAPER_DATA, SCRIPT_SEEDS
 
 WARMUP_S = 1.0  # skip the first second after a (re)start: the gait is still being entered
 
@@ -129,9 +134,22 @@ def format_result(result: dict) -> str:
     return "\n".join(lines)
 
 
+def script_paths(given: list[Path] | None) -> list[Path]:
+    """The scripts to replay, each checked to load; ValueError in one line for a bad one."""
+    from lta_policies.commands import load_script
+    from lta_policies.profiles import bringup_scripts
+
+    paths = given or bringup_scripts()
+    for path in paths:
+        load_script(path)
+    if len({path.stem for path in paths}) < len(paths):
+        raise ValueError("--script: two scripts share a name; the table names each by its file's stem")
+    return paths
+
+
 def run_profile(args, terrains: tuple[str, ...]) -> int:
     """The replayed command profiles: print the table, write it and its JSON to --out.
-    ``terrains``: fig3b's (the other profiles have their own)."""
+    ``terrains``: fig3b's and scripts' (the other profiles have their own)."""
     from lta_policies import profiles
 
     actor = actor_from_file(args.policy)
@@ -143,6 +161,10 @@ def run_profile(args, terrains: tuple[str, ...]) -> int:
     elif args.protocol == "fig3b":
         result = fig3b.run(actor, args.variant, args.seed, args.threads, args.out, name, terrains)
         text = fig3b.format_table(result) + f"\nplot: {args.out / name}.png, series: {args.out / name}.csv\n"
+    elif args.protocol == "scripts":
+        seeds = tuple(range(args.seed, args.seed + args.runs))
+        result = profiles.scripts(actor, args.variant, args.script, seeds, args.threads, terrains)
+        text = profiles.format_scripts(result)
     elif args.protocol == "fig3c":
         png = args.out / f"{name}.png"
         result = profiles.fig3c(actor, args.variant, args.seed, args.threads, png, paper_data=args.paper_data)
@@ -172,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="which policy: locomotion = π_L; gait = π_G (its own options: evaluate gait --help)")
     parser.add_argument("--policy", type=Path, required=True,
                         help="deployment weights (e.g. lta_policies/data/pi_L_bio.pt) or a model_<it>.pt checkpoint")
-    parser.add_argument("--protocol", choices=["fig3a", "fig3b", "gaits", "fig4", "sideways", "stops", "fig3c"],
+    parser.add_argument("--protocol", choices=["fig3a", "fig3b", "gaits", "fig4", "sideways", "stops", "fig3c", "scripts"],
                         default="fig3a", help="default: fig3a")
     parser.add_argument("--out", type=Path, default=Path("runs/eval"),
                         help="where the tables (CSV, markdown, JSON) and plots go (default: runs/eval)")
@@ -184,8 +206,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=123, help="seed of commands and noise (default: 123)")
     parser.add_argument("--threads", type=int, default=2, help="MuJoCo threads (default: 2)")
     parser.add_argument("--json", type=Path, help="gaits: also write the figures to this JSON file")
-    parser.add_argument("--terrains", help="fig3a, fig3b: the terrains to run, comma-separated (default: "
-                        f"fig3a {','.join(FIG3A_TERRAINS)}, fig3b {','.join(fig3b.TERRAINS)})")
+    parser.add_argument("--terrains", help="fig3a, fig3b, scripts: the terrains to run, comma-separated (default: "
+                        f"fig3a and scripts {','.join(FIG3A_TERRAINS)}, fig3b {','.join(fig3b.TERRAINS)})")
+    parser.add_argument("--script", type=Path, action="append", metavar="FILE",
+                        help="scripts: a command script to replay (repeatable; default: the ROS stack's demo and "
+                             "lta_bringup/data/profiles/*.yaml)")
+    parser.add_argument("--runs", type=int, default=len(SCRIPT_SEEDS),
+                        help=f"scripts: runs of each script per terrain, seeds SEED, SEED + 1, ... (default: "
+                             f"{len(SCRIPT_SEEDS)})")
     args = parser.parse_args(argv)
     if args.policy_kind == "gait":
         parser.error("π_G's options follow the word gait: python -m lta_policies.evaluate gait [options]")
@@ -204,7 +232,14 @@ def main(argv: list[str] | None = None) -> int:
         print(run_protocol(actor_from_file(args.policy), args.variant, args.out, args.seed, args.threads, terrains)[0])
         print(f"[evaluate] wrote {args.out}/fig3a_{args.variant}.csv and .md")
         return 0
-    if args.protocol in ("fig3b", "fig4", "sideways", "stops", "fig3c"):
+    if args.runs < 1:
+        parser.error(f"--runs must be >= 1, got {args.runs}")
+    if args.protocol == "scripts":
+        try:
+            args.script = script_paths(args.script)
+        except (ValueError, FileNotFoundError) as error:
+            parser.error(str(error))
+    if args.protocol in ("fig3b", "fig4", "sideways", "stops", "fig3c", "scripts"):
         return run_profile(args, names)
     result = evaluate(args.policy, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)
     print(format_result(result))

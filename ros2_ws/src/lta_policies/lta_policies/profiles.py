@@ -11,6 +11,10 @@
   falls, and the time until the robot stands still.
 - ``fig3c``: trot at 0.5 m/s over the 0.05 m bars (``steps`` terrain); base height, orientation
   error and foot heights against the authors' data_fig3_fig3c_pi_bio.csv.
+- ``scripts``: command scripts in the ROS stack's format (by default its demo and the profiles in
+  lta_bringup/data/profiles), one robot each, the froude rule where a script says ``auto``, on
+  h0-h3 with several terrain seeds: falls and cmd_err per script and terrain. A pre-check in the
+  batched env of what the stack is judged on (the env and the stack agree tick for tick).
 
 Sensor noise is on, the robot is nominal (no randomisation), as in the Figure 3a protocol. The
 authors' figures come from their files in ``paper_data`` (default: shared/paper_data beside the
@@ -20,6 +24,7 @@ repository); without them our figures stand alone.
 from __future__ import annotations
 
 import csv
+import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,7 +33,7 @@ import torch
 
 from lta_bgs.gaits import NAMES, STAND, TROT
 from lta_policies import DATA_DIR
-from lta_policies.commands import AUTO, froude_gaits, load_script
+from lta_policies.commands import AUTO, Step, froude_gaits, load_script
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.fig3a import MOVING_GAITS, NOMINAL
 from lta_policies.metrics import TickMetrics, contact_error, torque_saturation
@@ -46,6 +51,8 @@ SIDEWAYS_SECONDS = 8.0
 STOP_SPEEDS = (1.0, 1.5, 2.5)
 STOP_RAMP_S, STOP_HOLD_S, STOP_AFTER_S = 3.0, 3.0, 4.0
 STILL_SPEED = 0.1             # [m/s]: standing still after a stop
+SCRIPT_TERRAINS = ("flat", "h1", "h2", "h3")
+SCRIPT_SEEDS = (123, 124, 125)   # each its own terrain map and noise
 FIG3C_SECONDS = 7.0
 FIG3C_SPEED = 0.5
 
@@ -334,6 +341,71 @@ def format_profiles(side: dict, stop: dict) -> str:
                       f"{'yes' if r['stood'] else 'no'} | {r['falls']} |" for s, r in runs.items()]
         lines.append("")
     return "\n".join(lines)
+
+
+def bringup_scripts() -> list[Path]:
+    """The ROS stack's demo and its command profiles (lta_bringup's data; found, not imported)."""
+    spec = importlib.util.find_spec("lta_bringup")
+    if spec is None or spec.origin is None:
+        raise FileNotFoundError("lta_bringup is not installed: give the scripts to replay")
+    data = Path(spec.origin).parent / "data"
+    return [data / "demo.yaml", *sorted((data / "profiles").glob("*.yaml"))]
+
+
+def script_series(scripts: list[list[Step]]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Scripts on one time base: sample times (T,), commands (N, T, 3), modes (N, T) (a gait or
+    AUTO) and each script's end (N,) [s], its last entry's time; after it, its last entry holds."""
+    times = np.unique([step.t for script in scripts for step in script])
+    series = np.zeros((len(scripts), len(times), 3))
+    modes = np.zeros((len(scripts), len(times)), dtype=int)
+    for i, script in enumerate(scripts):
+        at = np.clip(np.searchsorted([step.t for step in script], times, side="right") - 1, 0, None)
+        series[i] = [[script[k].vx, script[k].vy, script[k].wz] for k in at]
+        modes[i] = [script[k].gait for k in at]
+    return times, series, modes, np.array([script[-1].t for script in scripts])
+
+
+def scripts(actor, variant: str, paths: list[Path], seeds=SCRIPT_SEEDS, threads: int = 1,
+            terrains=SCRIPT_TERRAINS, seconds: float | None = None) -> dict:
+    """Each script replayed on each terrain, once per seed (its own terrain map and noise):
+    falls (judged from the simulator truth, until the script's end) and the mean cmd_err of the runs
+    that stayed up. ``seconds``: replay only the start (tests)."""
+    times, series, modes, ends = script_series([load_script(path) for path in paths])
+    seconds = float(ends.max()) if seconds is None else seconds
+    result = {}
+    for terrain in terrains:
+        runs = {path.stem: {"falls": 0, "runs": len(seeds), "fell_at_s": [], "cmd_err": []} for path in paths}
+        for seed in seeds:
+            rec = replay(actor, variant, terrain, ReplayCommands(times, series, modes), seconds, seed, threads)
+            for i, path in enumerate(paths):
+                run = runs[path.stem]
+                within = rec.t <= ends[i]
+                if rec.fell_at[i] < len(rec.t) and within[rec.fell_at[i]]:
+                    run["falls"] += 1
+                    run["fell_at_s"].append(round(float(rec.t[rec.fell_at[i]]), 2))
+                else:
+                    run["cmd_err"].append(summarise_ticks(rec, i, within)["cmd_err"])
+        for run in runs.values():
+            run["cmd_err"] = float(np.mean(run["cmd_err"])) if run["cmd_err"] else float("nan")
+        result[terrain] = runs
+    return {"seconds": seconds, "seeds": list(seeds), "terrains": result}
+
+
+def format_scripts(result: dict) -> str:
+    terrains = list(result["terrains"])
+    names = list(result["terrains"][terrains[0]])
+    lines = [f"### Command scripts, froude rule where a script says auto (seeds {', '.join(map(str, result['seeds']))}:"
+             " falls of the runs, and the mean cmd_err of those that stayed up)", "",
+             "| script | " + " | ".join(terrains) + " |", "|---|" + "---|" * len(terrains)]
+    for name in names:
+        cells = []
+        for terrain in terrains:
+            r = result["terrains"][terrain][name]
+            fell = f" (at {', '.join(f'{t:.1f}' for t in r['fell_at_s'])} s)" if r["fell_at_s"] else ""
+            error = f"{r['cmd_err']:.3f}" if np.isfinite(r["cmd_err"]) else "all fell"
+            cells.append(f"{r['falls']} of {r['runs']}{fell}, {error}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 @dataclass

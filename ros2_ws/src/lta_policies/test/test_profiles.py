@@ -6,10 +6,11 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from lta_bgs.gaits import AUTO, RUN, STAND, TROT
 from lta_policies import SHIPPED_LOCOMOTION_POLICY, profiles
-from lta_policies.commands import load_script
+from lta_policies.commands import Step, load_script
 from lta_policies.evaluate import main as evaluate_main
 from lta_policies.ppo_config import load_actor
 
@@ -80,3 +81,53 @@ def test_a_policy_is_replayed_with_the_stance_feet_it_was_trained_with():
         profiles.replay(actor, "bio", "flat", commands(), 0.02, seed=0, threads=1,
                         before_step=lambda env: seen.append(env.scheduler.params.stance_feet))
         assert seen and set(seen) == {stance_feet}
+
+
+def test_scripts_share_one_time_base_and_each_holds_its_last_entry():
+    a = [Step(0.0, 0.0, 0.0, 0.0, AUTO), Step(1.0, 0.5, 0.0, 0.0, AUTO), Step(3.0, 0.0, 0.0, 0.0, AUTO)]
+    b = [Step(0.0, 0.0, 0.2, 0.0, TROT), Step(2.0, 0.0, 0.0, 0.4, STAND)]
+    times, series, modes, ends = profiles.script_series([a, b])
+    assert times.tolist() == [0.0, 1.0, 2.0, 3.0] and ends.tolist() == [3.0, 2.0]
+    assert series[0, :, 0].tolist() == [0.0, 0.5, 0.5, 0.0]
+    assert series[1, :, 1].tolist() == [0.2, 0.2, 0.0, 0.0] and series[1, :, 2].tolist() == [0.0, 0.0, 0.4, 0.4]
+    assert modes[0].tolist() == [AUTO] * 4 and modes[1].tolist() == [TROT, TROT, STAND, STAND]
+
+
+class Flailing(torch.nn.Module):
+    """Every joint driven far past its range: the robot goes down within a second or so."""
+
+    stance_feet = "base"
+
+    def forward(self, obs):
+        return torch.full((len(obs), 12), 4.0)
+
+
+def test_scripts_count_a_fall_only_before_the_scripts_end(tmp_path):
+    short, long = tmp_path / "short.yaml", tmp_path / "long.yaml"
+    short.write_text("- {t: 0.0, vx: 0.0, gait: auto}\n- {t: 0.05}\n")
+    long.write_text("- {t: 0.0, vx: 0.5, gait: trot}\n- {t: 3.0}\n")
+    result = profiles.scripts(Flailing(), "bio", [short, long], seeds=(0, 1), threads=1, terrains=("flat",))
+    runs = result["terrains"]["flat"]
+    assert result["seconds"] == 3.0 and result["seeds"] == [0, 1]
+    assert runs["short"]["falls"] == 0 and runs["short"]["runs"] == 2 and np.isfinite(runs["short"]["cmd_err"])
+    assert runs["long"]["falls"] == 2 and len(runs["long"]["fell_at_s"]) == 2 and np.isnan(runs["long"]["cmd_err"])
+    text = profiles.format_scripts(result)
+    assert "| long | 2 of 2 (at " in text and "all fell" in text and "| short | 0 of 2, " in text
+
+
+def test_the_scripts_protocol_replays_the_stacks_scripts_and_refuses_a_bad_one(tmp_path, capsys):
+    names = [path.stem for path in profiles.bringup_scripts()]
+    assert names == ["demo", "lateral", "ramp", "sinusoid", "spins"]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("- {t: 0.0, vx: fast}\n")
+    with pytest.raises(SystemExit):
+        evaluate_main(["locomotion", "--policy", str(SHIPPED_LOCOMOTION_POLICY), "--protocol", "scripts",
+                       "--script", str(bad)])
+    assert "bad.yaml: entry 1" in capsys.readouterr().err
+    walk = tmp_path / "walk.yaml"
+    walk.write_text("- {t: 0.0, vx: 0.4, gait: auto}\n- {t: 1.0}\n")
+    assert evaluate_main(["locomotion", "--policy", str(SHIPPED_LOCOMOTION_POLICY), "--protocol", "scripts",
+                          "--script", str(walk), "--runs", "1", "--terrains", "flat", "--threads", "1",
+                          "--out", str(tmp_path / "out")]) == 0
+    record = json.loads((tmp_path / "out" / "scripts_bio.json").read_text())
+    assert record["terrains"]["flat"]["walk"]["falls"] == 0 and record["seeds"] == [123]
