@@ -56,9 +56,10 @@ EXACT = RandomizationConfig(friction_std=0.0, trunk_mass_std=0.0, gain_std=0.0, 
 
 
 def env_rollout(steps: int) -> tuple[np.ndarray, np.ndarray]:
+    actor = load_actor(SHIPPED_LOCOMOTION_POLICY)   # its stance_feet: the scheduler `run` starts for it
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=1, threads=1, seed=0, episode_seconds=1e6,
-                                            randomization=EXACT, script=tuple(parse_entries(SCRIPT, "test"))))
-    actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
+                                            randomization=EXACT, script=tuple(parse_entries(SCRIPT, "test")),
+                                            stance_feet=actor.stance_feet))
     positions, gaits = [env.truth.base_position[0].copy()], [int(env.reference.gait[0])]
     obs = env.get_observations()
     with torch.inference_mode():
@@ -147,10 +148,10 @@ def learned_env_rollout(steps: int, pi_g_path) -> tuple[np.ndarray, np.ndarray, 
     times = np.round(constants.CONTROL_DT * np.arange(steps + 1), 6)
     series = np.array([[(e.vx, e.vy, e.wz) for e in [step_at(entries, float(t))]][0] for t in times])[None]
     commands = ChosenReplayCommands(times, series, np.array([LEARNED]))
-    env = LocomotionEnv(LocomotionEnvConfig(num_envs=1, threads=1, seed=0, episode_seconds=1e6, randomization=EXACT),
-                        commands=commands)
-    chooser = GaitChooser(commands, [GaitPolicy("rule", pi_g_path, load_gait_policy(pi_g_path))], [np.array([0])])
     actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=1, threads=1, seed=0, episode_seconds=1e6, randomization=EXACT,
+                                            stance_feet=actor.stance_feet), commands=commands)
+    chooser = GaitChooser(commands, [GaitPolicy("rule", pi_g_path, load_gait_policy(pi_g_path))], [np.array([0])])
     positions, gaits, asked = [env.truth.base_position[0].copy()], [int(env.reference.gait[0])], [int(env.gait[0])]
     obs = env.get_observations()
     with torch.inference_mode():
