@@ -144,13 +144,14 @@ def test_cmd_vel_limits_come_from_the_policys_training_record(tmp_path, capsys):
     # The scheduler makes the stance-foot references the policy file says it was trained with.
     from lta_bringup.run import policy_stance_feet
 
-    assert policy_stance_feet(policy, parser) == "base"
-    args.stance_feet = "ground"
-    assert node_parameters("bgs", args, None, ["bgs"])["stance_feet"] == "ground"
+    assert policy_stance_feet(policy, parser) == "ground"    # the shipped π_L's, recorded in the file
+    args.stance_feet = "base"
+    assert node_parameters("bgs", args, None, ["bgs"])["stance_feet"] == "base"
     # A record that cannot be read fails in one line before anything starts.
     policy.with_suffix(".json").write_text("{broken")
     result = run_cli("sim", "--no-record", "--policy", str(policy))
-    assert result.returncode == 2 and result.stdout == ""
+    # Nothing started: at most the variant line, which the file itself records.
+    assert result.returncode == 2 and result.stdout in ("", "[run] π_L variant bio (recorded in the file)\n")
     assert result.stderr.count("\n") == 1 and "is not a training record" in result.stderr
 
 

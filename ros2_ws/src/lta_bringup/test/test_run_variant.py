@@ -39,8 +39,6 @@ def test_the_policy_s_variant_chooses_the_policy_and_estimator_parameters(tmp_pa
 
 
 def test_run_says_the_variant_and_hands_it_to_the_nodes(tmp_path, monkeypatch, capsys):
-    import shutil
-
     started = []
 
     class Started:  # the orchestrator, without starting anything
@@ -59,7 +57,9 @@ def test_run_says_the_variant_and_hands_it_to_the_nodes(tmp_path, monkeypatch, c
     assert "[run] π_L variant no_se (recorded in the file)\n" in capsys.readouterr().out
     assert "variant:=no_se" in nodes["policy"] and "source:=truth" in nodes["estimator"]
     # No record at all: bio, assumed, with a warning; the estimator estimates.
-    nodes = ros_args(shutil.copy(SHIPPED_LOCOMOTION_POLICY, tmp_path / "plain.pt"))
+    blob = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)
+    torch.save({key: value for key, value in blob.items() if key != "variant"}, tmp_path / "plain.pt")
+    nodes = ros_args(tmp_path / "plain.pt")
     assert "[run] warning: π_L variant bio (assumed: no record says" in capsys.readouterr().out
     assert "variant:=bio" in nodes["policy"] and not any(a.startswith("source:=") for a in nodes["estimator"])
 

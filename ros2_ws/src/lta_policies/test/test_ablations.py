@@ -131,7 +131,8 @@ def test_a_file_of_another_variant_is_refused_in_one_line(tmp_path, capsys):
     with pytest.raises(ValueError, match="--no-beta .* is π_L bio"):
         ablations.check_variant(SHIPPED_LOCOMOTION_POLICY, "no_beta")
     bare = tmp_path / "bare.pt"                                          # no record: assumed bio, 69 inputs
-    shutil.copy(SHIPPED_LOCOMOTION_POLICY, bare)
+    blob = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)
+    torch.save({key: value for key, value in blob.items() if key != "variant"}, bare)
     assert ablations.check_variant(bare, "no_se").startswith("as the flag says")
     with pytest.raises(ValueError, match="not no_beta"):
         ablations.check_variant(bare, "no_beta")

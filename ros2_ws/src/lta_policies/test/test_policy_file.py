@@ -20,7 +20,8 @@ def no_beta_policy(path):
     for key in ("obs_mean", "obs_std"):
         state[key] = state[key][:keep]
     state["mlp.0.weight"] = state["mlp.0.weight"][:, :keep]
-    torch.save({**blob, "layer_dims": [keep, *blob["layer_dims"][1:]], "state_dict": state}, path)
+    unrecorded = {key: value for key, value in blob.items() if key != "variant"}
+    torch.save({**unrecorded, "layer_dims": [keep, *blob["layer_dims"][1:]], "state_dict": state}, path)
     return path
 
 
@@ -102,8 +103,11 @@ def test_a_file_records_its_stance_feet_and_a_checkpoint_has_its_runs(tmp_path):
     from lta_policies.policy_file import checkpoint_stance_feet
     from lta_policies.ppo_config import export_actor, load_actor
 
-    assert load_actor(SHIPPED_LOCOMOTION_POLICY).stance_feet == "base"   # a file from before the option
-    state = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)["state_dict"]
+    blob = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)
+    assert load_actor(SHIPPED_LOCOMOTION_POLICY).stance_feet == blob["stance_feet"] == "ground"
+    torch.save({key: value for key, value in blob.items() if key != "stance_feet"}, tmp_path / "before.pt")
+    assert load_actor(tmp_path / "before.pt").stance_feet == "base"   # a file from before the option
+    state = blob["state_dict"]
     checkpoint = {"actor_state_dict": {"obs_normalizer._mean": state["obs_mean"], "obs_normalizer._std": state["obs_std"],
                                        **{k: v for k, v in state.items() if k.startswith("mlp.")}}}
     export_actor(checkpoint, tmp_path / "ground.pt", stance_feet="ground")
@@ -126,8 +130,7 @@ def test_a_file_records_its_stance_feet_and_a_checkpoint_has_its_runs(tmp_path):
 def test_the_shipped_policy_is_bio_by_its_record():
     from lta_policies.policy_file import PolicyVariant, policy_variant
 
-    # pi_L_bio.json predates a "variant" of its own: its evaluation's variant says it.
-    assert policy_variant(SHIPPED_LOCOMOTION_POLICY) == PolicyVariant("bio", "recorded in pi_L_bio.json")
+    assert policy_variant(SHIPPED_LOCOMOTION_POLICY) == PolicyVariant("bio", "recorded in the file")
 
 
 def test_the_variant_comes_from_the_file_then_its_record_then_its_run_then_its_inputs(tmp_path):
