@@ -33,9 +33,9 @@ import torch
 
 from lta_bgs.gaits import NAMES, STAND, TROT
 from lta_policies import DATA_DIR
-from lta_policies.commands import AUTO, Step, froude_gaits, load_script
+from lta_policies.commands import AUTO, Step, froude_gaits, load_script, step_at
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
-from lta_policies.fig3a import MOVING_GAITS, NOMINAL
+from lta_policies.fig3a import MOVING_GAITS, NOMINAL, TERRAINS
 from lta_policies.metrics import TickMetrics, contact_error, torque_saturation
 from lta_core import constants as C
 
@@ -51,7 +51,6 @@ SIDEWAYS_SECONDS = 8.0
 STOP_SPEEDS = (1.0, 1.5, 2.5)
 STOP_RAMP_S, STOP_HOLD_S, STOP_AFTER_S = 3.0, 3.0, 4.0
 STILL_SPEED = 0.1             # [m/s]: standing still after a stop
-SCRIPT_TERRAINS = ("flat", "h1", "h2", "h3")
 SCRIPT_SEEDS = (123, 124, 125)   # each its own terrain map and noise
 FIG3C_SECONDS = 7.0
 FIG3C_SPEED = 0.5
@@ -359,14 +358,14 @@ def script_series(scripts: list[list[Step]]) -> tuple[np.ndarray, np.ndarray, np
     series = np.zeros((len(scripts), len(times), 3))
     modes = np.zeros((len(scripts), len(times)), dtype=int)
     for i, script in enumerate(scripts):
-        at = np.clip(np.searchsorted([step.t for step in script], times, side="right") - 1, 0, None)
-        series[i] = [[script[k].vx, script[k].vy, script[k].wz] for k in at]
-        modes[i] = [script[k].gait for k in at]
+        entries = [step_at(script, t) for t in times]
+        series[i] = [[e.vx, e.vy, e.wz] for e in entries]
+        modes[i] = [e.gait for e in entries]
     return times, series, modes, np.array([script[-1].t for script in scripts])
 
 
 def scripts(actor, variant: str, paths: list[Path], seeds=SCRIPT_SEEDS, threads: int = 1,
-            terrains=SCRIPT_TERRAINS, seconds: float | None = None) -> dict:
+            terrains=TERRAINS, seconds: float | None = None) -> dict:
     """Each script replayed on each terrain, once per seed (its own terrain map and noise):
     falls (judged from the simulator truth, until the script's end) and the mean cmd_err of the runs
     that stayed up. ``seconds``: replay only the start (tests)."""
