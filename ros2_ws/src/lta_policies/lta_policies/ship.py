@@ -61,6 +61,15 @@ def session_wall_time(session: dict, end_iteration: int, run_dir: Path) -> float
     return session["wall_time_s"] * min(1.0, max(0.0, share))
 
 
+def session_steps(session: dict, steps: int) -> int:
+    """Samples per iteration of a training session: from its own record when it ended (a resumed
+    session may run another --envs than the run's config.json, which the last session wrote),
+    else ``steps``."""
+    if session.get("samples") and session.get("end_iteration") is not None:
+        return session["samples"] // (session["end_iteration"] - session["start_iteration"] + 1)
+    return steps
+
+
 def trained_it(session: dict, end_iteration: int, checkpoint: Path | None) -> bool:
     """Whether a training session is part of the checkpoint at ``end_iteration``: it began before
     the checkpoint was written. (A session resumed at iteration k trains k again, so k alone does
@@ -89,7 +98,7 @@ def lineage(run_dir: Path, end_iteration: int, root_command: str | None, checkpo
                 run_stages.append({
                     **common, "start_iteration": session["start_iteration"], "end_iteration": end,
                     # A resumed session re-numbers its first iteration like the checkpoint it loaded: + 1.
-                    "samples": (end - session["start_iteration"] + 1) * steps,
+                    "samples": (end - session["start_iteration"] + 1) * session_steps(session, steps),
                     "wall_time_s": round(session_wall_time(session, end, run_dir), 1),
                     "seed": session.get("seed", config["env"]["seed"]),
                     "commit": session.get("commit") or run_commit(run_dir), "command": session["command"],

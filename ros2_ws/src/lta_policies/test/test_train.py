@@ -329,6 +329,23 @@ def test_a_session_is_part_of_a_checkpoint_only_if_it_began_before_the_file_was_
     assert not trained_it({"start_iteration": 101}, 100, tmp_path / "gone.pt")
 
 
+def test_each_stage_counts_the_samples_its_session_collected(tmp_path):
+    from lta_policies.ship import lineage
+
+    run = tmp_path / "locomotion_bio_x"
+    run.mkdir()
+    # config.json is the last session's: 512 envs; the first session ran 256 and recorded its samples.
+    (run / "config.json").write_text(json.dumps({"env": {"num_envs": 512, "seed": 1},
+                                                 "runner": {"num_steps_per_env": 24}}))
+    sessions = [{"command": "train --envs 256", "start_iteration": 0, "end_iteration": 99, "samples": 100 * 256 * 24,
+                 "wall_time_s": 60.0},
+                {"command": "train --resume --envs 512", "start_iteration": 99, "end_iteration": None}]
+    (run / "provenance.json").write_text(json.dumps({"sessions": sessions}))
+    first, second = lineage(run, 150, None)
+    assert first["samples"] == 100 * 256 * 24 and first["end_iteration"] == 99
+    assert second["samples"] == 52 * 512 * 24   # unfinished: the run's config.json
+
+
 def test_a_nan_reward_term_stops_training_naming_it(tmp_path, monkeypatch, capsys):
     import numpy as np
 
