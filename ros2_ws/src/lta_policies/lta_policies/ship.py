@@ -119,15 +119,19 @@ def lineage(run_dir: Path, end_iteration: int, root_command: str | None, checkpo
         stages += run_stages[::-1]
         first = sessions[0] if sessions else {}
         init_from = first.get("init_from")
-        run_dir = Path(init_from).parent if init_from else None
-        end_iteration, checkpoint = first.get("start_iteration", 0), Path(init_from) if init_from else None
         if init_from and is_deployment_file(Path(init_from)):
-            # Started from shipped weights: their own record holds the stages before.
+            # Started from shipped weights: their own record holds the stages before, unless a
+            # policy shipped since (from this run's descendants) took that file's place: then
+            # the stages before this run's first are the ones it started from.
             record = Path(init_from).with_suffix(".json")
             if not record.is_file():
                 raise FileNotFoundError(f"{init_from} has no provenance record {record}")
-            stages += json.loads(record.read_text())["stages"][::-1]
-            run_dir = None
+            before = json.loads(record.read_text())["stages"]
+            runs = [stage["run"] for stage in before]
+            stages += (before[:runs.index(run_dir.name)] if run_dir.name in runs else before)[::-1]
+            init_from = None
+        run_dir = Path(init_from).parent if init_from else None
+        end_iteration, checkpoint = first.get("start_iteration", 0), Path(init_from) if init_from else None
     return stages[::-1]
 
 

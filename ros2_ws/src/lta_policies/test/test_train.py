@@ -346,6 +346,28 @@ def test_each_stage_counts_the_samples_its_session_collected(tmp_path):
     assert second["samples"] == 52 * 512 * 24   # unfinished: the run's config.json
 
 
+def test_a_run_from_shipped_weights_keeps_the_stages_they_had_when_a_descendant_replaced_them(tmp_path):
+    import shutil
+
+    from lta_policies import SHIPPED_LOCOMOTION_POLICY
+    from lta_policies.ship import lineage
+
+    weights = tmp_path / "pi.pt"
+    shutil.copy(SHIPPED_LOCOMOTION_POLICY, weights)
+    run = tmp_path / "locomotion_bio_child"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"env": {"num_envs": 2, "seed": 1}, "runner": {"num_steps_per_env": 2}}))
+    (run / "provenance.json").write_text(json.dumps({"sessions": [
+        {"command": "train --init-from pi.pt", "start_iteration": 0, "end_iteration": 9, "samples": 40,
+         "wall_time_s": 1.0, "init_from": str(weights)}]}))
+    parent = {"run": "locomotion_bio_parent", "samples": 100, "wall_time_s": 2.0}
+    weights.with_suffix(".json").write_text(json.dumps({"stages": [parent]}))
+    assert [s["run"] for s in lineage(run, 9, None)] == ["locomotion_bio_parent", run.name]
+    # Shipped since from this run: the file's record now lists this run and what came after it.
+    weights.with_suffix(".json").write_text(json.dumps({"stages": [parent, {"run": run.name}, {"run": "grandchild"}]}))
+    assert [s["run"] for s in lineage(run, 9, None)] == ["locomotion_bio_parent", run.name]
+
+
 def test_a_nan_reward_term_stops_training_naming_it(tmp_path, monkeypatch, capsys):
     import numpy as np
 
