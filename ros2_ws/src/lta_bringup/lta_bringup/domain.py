@@ -16,9 +16,10 @@ import time
 STACK_NODES = ("lta_bridge", "lta_recorder")
 # DDS discovery on loopback lists the nodes already running after 0.3-0.6 s, or, when the first
 # announcements are missed, at the next periodic one (Fast DDS: every 3 s; measured 1.8-2.7 s on
-# this VM under load). The probe runs while the stack's processes import (~3 s), so it costs
+# this VM under load, and past 3 s twice running under the full test suite, session 12): a whole
+# period and half another. The probe runs while the stack's processes import (~3 s), so it costs
 # little of the start.
-PROBE_S = 3.0
+PROBE_S = 4.5
 
 
 def stack_nodes(names_and_namespaces: list[tuple[str, str]]) -> list[str]:
