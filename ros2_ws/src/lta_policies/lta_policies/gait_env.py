@@ -115,6 +115,7 @@ class RandomTerrainLevels(TerrainCurriculum):
             raise ValueError(f"max_level must lie in [0, {len(CURRICULUM_MAX_HEIGHTS) - 1}], got {max_level}")
         self.rng, self.max_level = rng, max_level
         self.levels = np.array(levels)
+        self.held_flat = np.zeros(len(self.levels), dtype=bool)   # none: every robot draws its band
 
     def update(self, ids: np.ndarray, *episode_record) -> None:
         """Robots ``ids`` finished an episode; how it went (falls, errors) does not matter here."""

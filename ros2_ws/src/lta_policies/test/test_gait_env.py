@@ -178,6 +178,15 @@ def test_mixed_terrain_draws_each_episode_from_flat_to_h3():
     np.testing.assert_allclose(heights, np.array([0.0, 0.03, 0.06, 0.095])[env.loco.curriculum.levels], atol=1e-6)
 
 
+def test_mixed_terrain_draws_new_bands_when_episodes_end():
+    env = GaitEnv(GaitEnvConfig(num_envs=16, threads=1, seed=3, episode_seconds=0.03))   # three ticks
+    first = env.loco.curriculum.levels.copy()
+    for _ in range(3):
+        _, _, done, _ = env.step(gaits(*[TROT] * 16))
+    assert done.all()
+    assert not np.array_equal(env.loco.curriculum.levels, first)
+
+
 def test_a_finished_episodes_last_tick_is_judged_before_the_reset():
     env = small_env(episode_seconds=0.03)   # three ticks
     for _ in range(2):
