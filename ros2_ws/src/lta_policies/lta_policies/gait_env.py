@@ -52,9 +52,12 @@ class GaitCommandConfig:
     command_period_range: tuple[float, float] = (1.0, 4.0)
     # Share of commands that are zero in v and ω: r_stand asks for the stand gait only there.
     still_share: float = 0.2
+    # Share of commands with ω_z = 0. With ω_z ~ U(−1, 1) alone, a slow straight command was so rare
+    # that a π_G stood through Figure 5's sweep up to 0.33 m/s (session 13, iteration 650).
+    straight_share: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("lateral_share", "still_share"):
+        for name in ("lateral_share", "still_share", "straight_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
 
@@ -86,6 +89,7 @@ class GaitTaskCommands:
             target = np.stack([rng.uniform(*cc.vx_range, k),
                                rng.uniform(-cc.vy_max, cc.vy_max, k) * (rng.random(k) < cc.lateral_share),
                                rng.uniform(*cc.yaw_rate_range, k)], axis=1)
+            target[rng.random(k) < cc.straight_share, 2] = 0.0
             target[rng.random(k) < cc.still_share] = 0.0
             self.v_from[ids] = self.v_cmd[ids]
             self.v_to[ids] = target

@@ -216,12 +216,13 @@ def ship_gait(args: argparse.Namespace, config: dict, checkpoint: Path) -> int:
     """Ship a π_G checkpoint: deployment weights, checked, and a provenance record with a short
     evaluation of the deterministic policy."""
     from lta_policies.fig3a import NOMINAL
-    from lta_policies.gait_env import GaitCommandConfig, GaitEnvConfig, evaluate_gait_policy
+    from lta_policies.gait_env import GaitEnvConfig, evaluate_gait_policy
     from lta_policies.gait_observation import GAIT_OBS_DIM, load_gait_policy
     from lta_policies.gait_rewards import GaitRewardConfig
     from lta_policies.policy_file import file_sha256
+    from lta_policies.train_gait import gait_commands, recorded_settings
 
-    settings = config["settings"]
+    settings = recorded_settings(config["settings"])
     name = args.name or f"pi_G_{settings['variant']}"
     blob = torch.load(checkpoint, map_location="cpu", weights_only=True)
     iteration = int(blob["iter"])
@@ -235,7 +236,7 @@ def ship_gait(args: argparse.Namespace, config: dict, checkpoint: Path) -> int:
     for terrain in GAIT_CHECK_TERRAINS:
         cfg = GaitEnvConfig(num_envs=args.robots, threads=args.threads, seed=123, terrain=terrain,
                             policy_ratio=settings["policy_ratio"], locomotion_policy=str(locomotion_policy),
-                            commands=GaitCommandConfig(vx_range=(0.0, settings["max_speed"])),
+                            commands=gait_commands(settings),
                             randomization=NOMINAL, rewards=GaitRewardConfig(variant=settings["variant"]))
         evaluation[terrain] = evaluate_gait_policy(actor, cfg, args.seconds)
         print(f"[ship] {terrain}: {json.dumps(evaluation[terrain])}")

@@ -1,7 +1,7 @@
 """Train π_G, the gait-selection policy, with rsl_rl's PPO (``python -m lta_policies.train gait``).
 
     python -m lta_policies.train gait --variant {uni,cot,tau,wext,cerr} [--terrain mixed|curriculum|flat|h1|h2|h3]
-        [--policy-ratio K] [--locomotion-policy PI_L.pt] [--max-speed V] [--envs N] [--steps N]
+        [--policy-ratio K] [--locomotion-policy PI_L.pt] [--max-speed V] [--straight-share S] [--envs N] [--steps N]
         [--threads N] [--device cpu|cuda] [--iterations K] [--resume RUN_DIR] [--seed S]
 
 The env is lta_policies.gait_env.GaitEnv: the shipped π_L (or --locomotion-policy) frozen inside,
@@ -25,7 +25,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 
 import torch
@@ -42,9 +42,23 @@ from lta_sim.terrain import TERRAINS
 
 GAIT_TERRAINS = (MIXED_TERRAIN, *TERRAINS)
 ENTROPY_COEF = 0.01   # ours: the usual value for a discrete PPO head (π_L's Gaussian uses 0.005)
-# The env settings a run keeps for its whole life: (CLI option, default).
+# The env settings a run keeps for its whole life: (CLI option, default). Ours: top speed 2.5 m/s,
+# not Supplementary Table 4's 1.5, as Figure 4's profile and Figure 5's sweep go there (and the
+# shipped π_L runs at it).
 RUN_SETTINGS = {"variant": "uni", "terrain": MIXED_TERRAIN, "policy_ratio": 1,
-                "locomotion_policy": str(SHIPPED_LOCOMOTION_POLICY), "max_speed": 1.5}
+                "locomotion_policy": str(SHIPPED_LOCOMOTION_POLICY), "max_speed": 2.5, "straight_share": 0.25}
+# What a run recorded before a setting existed trained with.
+SETTINGS_BEFORE = {"straight_share": 0.0}
+
+
+def recorded_settings(saved: dict) -> dict:
+    """A run's settings from its config.json, those it predates filled in as they were then."""
+    return {**SETTINGS_BEFORE, **saved}
+
+
+def gait_commands(settings: dict) -> GaitCommandConfig:
+    """π_G's command sampler for a run's settings (training and ship's check alike)."""
+    return GaitCommandConfig(vx_range=(0.0, settings["max_speed"]), straight_share=settings["straight_share"])
 
 
 def make_gait_runner(env: GaitEnv, *, steps: int, log_dir: str | None, device: str, save_interval: int = 50,
@@ -81,7 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--locomotion-policy", type=Path,
                         help=f"the frozen π_L's deployment weights (default: {SHIPPED_LOCOMOTION_POLICY.name})")
     parser.add_argument("--max-speed", type=float,
-                        help="top commanded v_x [m/s] (default: 1.5, Supplementary Table 4)")
+                        help="top commanded v_x [m/s] (default: 2.5, Figure 4's top; Supplementary Table 4 has 1.5)")
+    parser.add_argument("--straight-share", type=float,
+                        help="share of moving commands with ω_z = 0, as Figure 5's sweep (default: 0.25)")
     parser.add_argument("--envs", type=int, default=256, help="parallel robots (default: 256)")
     parser.add_argument("--steps", type=int, default=24, help="π_G steps per env per iteration (default: 24)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
@@ -110,6 +126,7 @@ def run_settings(args: argparse.Namespace, parser: argparse.ArgumentParser) -> d
     saved = json.loads(config.read_text()).get("settings")
     if saved is None:
         parser.error(f"--resume {args.resume}: not a π_G run")
+    saved = recorded_settings(saved)
     for key, value in asked.items():
         if value is not None and value != saved[key]:
             parser.error(f"--resume {args.resume}: that run trains with {key} = {saved[key]!r}, not {value!r}")
@@ -127,6 +144,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--policy-ratio must be >= 1, got {args.policy_ratio}")
     if args.max_speed is not None and not args.max_speed > 0:
         parser.error(f"--max-speed must be > 0, got {args.max_speed:g}")
+    if args.straight_share is not None and not 0.0 <= args.straight_share <= 1.0:
+        parser.error(f"--straight-share must lie in [0, 1], got {args.straight_share:g}")
     if not args.learning_rate > 0:
         parser.error(f"--learning-rate must be > 0, got {args.learning_rate:g}")
     if args.device.startswith("cuda") and not torch.cuda.is_available():
@@ -151,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         num_envs=args.envs, threads=args.threads, seed=args.seed, device=args.device,
         terrain=settings["terrain"], policy_ratio=settings["policy_ratio"],
         locomotion_policy=str(locomotion_policy),
-        commands=replace(GaitCommandConfig(), vx_range=(0.0, settings["max_speed"])),
+        commands=gait_commands(settings),
         rewards=GaitRewardConfig(variant=settings["variant"]))
     try:
         env = GaitEnv(env_cfg)

@@ -74,6 +74,16 @@ def test_commands_ramp_over_t_acc_and_report_their_rate():
     assert (still.v_cmd == 0).all() and (still.v_dot == 0).all()
 
 
+def test_a_straight_share_of_commands_has_no_yaw_rate():
+    cfg = GaitCommandConfig(yaw_rate_range=(0.5, 1.0), still_share=0.0, straight_share=0.3)
+    commands = GaitTaskCommands(2000, 0.01, np.random.default_rng(0), cfg)
+    commands.update(np.zeros(2000))
+    straight = commands.v_to[:, 2] == 0.0
+    assert 0.25 < straight.mean() < 0.35 and (commands.v_to[straight, 0] > 0).all()
+    with pytest.raises(ValueError, match="straight_share"):
+        GaitCommandConfig(straight_share=1.5)
+
+
 def test_stand_is_paid_only_at_zero_command():
     env = small_env(commands=GaitCommandConfig(still_share=1.0))   # every command zero
     env.step(gaits(STAND, TROT, STAND, RUN))
@@ -148,6 +158,8 @@ def test_train_gait_smoke_run_resumes_and_ships(tmp_path, capsys):
     sessions = json.loads((run / "provenance.json").read_text())["sessions"]
     assert sessions[1]["variant"] == "uni" and sessions[1]["start_iteration"] == 1 and sessions[1]["end_iteration"] == 2
     assert (run / "model_2.pt").is_file()
+    assert config["settings"]["straight_share"] == 0.25 and config["env"]["commands"]["straight_share"] == 0.25
+    assert config["settings"]["max_speed"] == 2.5
 
     from lta_policies.ship import main as ship_main
 
@@ -159,6 +171,30 @@ def test_train_gait_smoke_run_resumes_and_ships(tmp_path, capsys):
     assert [s["run"] for s in record["stages"]] == [run.name] * 2 and record["samples"] == 4 * 16
     assert set(record["evaluation"]["terrains"]) == {"flat", "h2"}
     assert load_gait_policy(out_dir / "pi_G_uni.pt").obs_dim == 74
+
+
+def test_a_run_recorded_before_straight_commands_resumes_and_ships_without_them(tmp_path):
+    assert train_main([*SMALL, "--iterations", "1", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    config = json.loads((run / "config.json").read_text())
+    del config["settings"]["straight_share"]
+    (run / "config.json").write_text(json.dumps(config))
+    with pytest.raises(SystemExit):   # it trained with none: asking for some is asking for another run
+        train_main([*SMALL, "--iterations", "2", "--straight-share", "0.25", "--resume", str(run)])
+    assert train_main([*SMALL, "--iterations", "2", "--resume", str(run)]) == 0
+    assert json.loads((run / "config.json").read_text())["env"]["commands"]["straight_share"] == 0.0
+
+    from lta_policies.ship import main as ship_main
+
+    assert ship_main([str(run), "--out-dir", str(tmp_path / "shipped"), "--seconds", "0.1", "--robots", "2",
+                      "--threads", "1"]) == 0
+
+
+@pytest.mark.parametrize("value", ["-0.1", "1.5"])
+def test_straight_share_outside_zero_to_one_is_refused(value, capsys):
+    with pytest.raises(SystemExit):
+        train_main([*SMALL, "--straight-share", value])
+    assert "--straight-share must lie in [0, 1]" in capsys.readouterr().err
 
 
 def test_a_pi_L_file_is_not_a_pi_G():
