@@ -25,7 +25,7 @@ import torch
 
 from lta_bgs.gaits import NAMES
 from lta_policies import DATA_DIR, SHIPPED_LOCOMOTION_POLICY, gait_protocols, profiles
-from lta_policies.gait_observation import load_gait_policy
+from lta_policies.policy_file import gait_policy_record, load_gait_policy_file
 from lta_policies.gait_protocols import (FIG5_METRICS, FIG5_TERRAINS, METRIC_LABELS, MIN_SWING_S, RAMP_S,
                                          TERRAIN_ALIASES, TRANSITION_SHARE, GaitPolicy, SweepConfig, fig4, fig5)
 from lta_policies.gait_rewards import VARIANTS
@@ -226,15 +226,6 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
-def policy_record(path: Path) -> dict:
-    """The .json that ``ship`` writes beside a π_G (variant, settings, frozen π_L), or {}."""
-    sidecar = path.with_suffix(".json")
-    try:
-        return json.loads(sidecar.read_text()) if sidecar.is_file() else {}
-    except (OSError, json.JSONDecodeError):
-        return {}
-
-
 def load_policy_spec(spec: str) -> GaitPolicy:
     """``[NAME=]PATH`` -> a checked GaitPolicy (ValueError in one line). Without NAME: the variant
     its .json records, or the ``pi_G_<name>`` of the file name, or the file name."""
@@ -242,13 +233,11 @@ def load_policy_spec(spec: str) -> GaitPolicy:
     name, path = (name, Path(rest)) if sep and "/" not in name and name else (None, Path(spec))
     if not path.is_file():
         raise ValueError(f"--policy: no such file {path}")
-    actor = load_gait_policy(path)
-    record = policy_record(path)
+    actor, ratio = load_gait_policy_file(path)
     if name is None:
         stem = path.stem[len("pi_G_"):] if path.stem.startswith("pi_G_") else path.stem
-        name = record.get("variant") or stem
-    ratio = int(record.get("settings", {}).get("policy_ratio", 1))
-    return GaitPolicy(name=name, path=path, actor=actor, ratio=max(ratio, 1))
+        name = gait_policy_record(path).get("variant") or stem
+    return GaitPolicy(name=name, path=path, actor=actor, ratio=ratio)
 
 
 def choose_policies(specs: list[str], protocol: str) -> tuple[list[GaitPolicy], list[str]]:

@@ -144,23 +144,45 @@ def partner_mismatch(gait_policy: Path, locomotion_policy: Path) -> str | None:
             "its gait choices may not suit this π_L")
 
 
+def gait_record_path(path: Path) -> Path:
+    """Where the record of the π_G file ``path`` is: ``ship``'s .json beside it, else (a run's
+    actor.pt) the run's config.json."""
+    sidecar = path.with_suffix(".json")
+    return sidecar if sidecar.is_file() else path.parent / "config.json"
+
+
+def gait_policy_record(path: Path) -> dict:
+    """What the training of the π_G file ``path`` recorded: ``ship``'s .json beside it, or for a
+    run's own actor.pt the run's config.json (variant and settings); {} when there is neither.
+    ValueError in one line for a record that cannot be read."""
+    source = gait_record_path(path)
+    if not source.is_file():
+        return {}
+    try:
+        record = json.loads(source.read_text())
+        if source.name == "config.json":
+            if record.get("policy") != "gait":
+                return {}
+            record = {"variant": record["settings"]["variant"], "settings": record["settings"]}
+        record.get("settings", {}).get("policy_ratio")
+    except (OSError, ValueError, AttributeError, KeyError, TypeError) as error:
+        raise ValueError(f"{source} is not a π_G record ({type(error).__name__}: {error})") from error
+    return record
+
+
 def load_gait_policy_file(path: Path) -> tuple[object, int]:
     """The deployed π_G of ``path`` and the control ticks per π_G step it was trained at (its
-    ``ship`` .json's settings.policy_ratio; 1 without a .json); ValueError in one line when it
-    cannot serve. The gait selector node and ``lta_bringup.run``'s check before start-up both use it."""
+    record's settings.policy_ratio, ``gait_policy_record``; 1 without one); ValueError in one line
+    when it cannot serve. The gait selector node, ``lta_bringup.run``'s check before start-up and
+    ``evaluate gait`` use it."""
     from lta_policies.gait_observation import load_gait_policy
 
     if not path.is_file() and path == DEFAULT_GAIT_POLICY:
         raise ValueError(f"no trained π_G at {path} (the default of the 'learned' selector): {TRAIN_GAIT_HINT}, "
                          "or pass another file")
     actor = load_gait_policy(path)
-    sidecar = path.with_suffix(".json")
-    if not sidecar.is_file():
-        return actor, 1
-    try:
-        ratio = json.loads(sidecar.read_text()).get("settings", {}).get("policy_ratio", 1)
-    except (OSError, ValueError, AttributeError) as error:
-        raise ValueError(f"{sidecar} is not a π_G record ({type(error).__name__}: {error})") from error
+    record = gait_policy_record(path)
+    ratio = record.get("settings", {}).get("policy_ratio", 1)
     if isinstance(ratio, bool) or not isinstance(ratio, int) or ratio < 1:
-        raise ValueError(f"{sidecar}: settings.policy_ratio must be an integer >= 1, got {ratio!r}")
+        raise ValueError(f"{gait_record_path(path)}: settings.policy_ratio must be an integer >= 1, got {ratio!r}")
     return actor, ratio

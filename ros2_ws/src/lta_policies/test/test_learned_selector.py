@@ -181,6 +181,23 @@ def test_the_core_chooses_every_policy_ratio_ticks_and_differences_the_commands(
     assert core.gait == STAND and np.array_equal(core.answered(7 * DT_NS, s, [0.5, 0, 0], STAND), np.zeros(3))
 
 
+def test_a_runs_own_actor_takes_its_ratio_and_variant_from_the_runs_config(tmp_path):
+    from lta_policies.evaluate_gait import load_policy_spec
+
+    run = tmp_path / "gait_cot_run"
+    run.mkdir()
+    rule_pi_g(run / "actor.pt")
+    (run / "config.json").write_text(json.dumps({"policy": "gait", "settings": {"variant": "cot", "policy_ratio": 5}}))
+    assert load_gait_policy_file(run / "actor.pt")[1] == 5
+    spec = load_policy_spec(str(run / "actor.pt"))
+    assert (spec.name, spec.ratio) == ("cot", 5)
+    (run / "config.json").write_text(json.dumps({"policy": "locomotion", "settings": {}}))   # not a π_G run's
+    assert load_gait_policy_file(run / "actor.pt")[1] == 1
+    (run / "config.json").write_text("{ not json")
+    with pytest.raises(ValueError, match="config.json is not a π_G record"):
+        load_gait_policy_file(run / "actor.pt")
+
+
 # --- bad π_G files ---------------------------------------------------------------------------------
 def bad_files(tmp_path) -> list[tuple[str, str]]:
     (tmp_path / "corrupt.pt").write_text("PK garbage")
