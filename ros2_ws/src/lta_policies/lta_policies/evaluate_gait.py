@@ -83,6 +83,21 @@ def fig4_comparisons(result: dict) -> list[str]:
     return lines
 
 
+def speed_bin_label(low: float, high: float) -> str:
+    return f"≥ {low:g}" if not np.isfinite(high) else f"{low:g}-{high:g}"
+
+
+def cot_by_speed_table(runs: dict[str, dict]) -> list[str]:
+    """CoT over the ticks of each commanded-speed bin, per run (profiles.COT_SPEED_EDGES)."""
+    edges = profiles.COT_SPEED_EDGES
+    bins = [speed_bin_label(a, b) for a, b in zip(edges[:-1], edges[1:])]
+    lines = ["| run | " + " | ".join(f"CoT at \\|v_cmd\\| {b} m/s" for b in bins) + " |",
+             "|---|" + "---|" * len(bins)]
+    lines += [f"| {label} | " + " | ".join(_number(v, ".3f") for v in r["cot_by_speed"]) + " |"
+              for label, r in runs.items() if "cot_by_speed" in r]
+    return lines
+
+
 def format_fig4(result: dict) -> str:
     seeds = result["seeds"]
     lines = [f"### Figure 4 command with π_G, {result['seconds']:.0f} s, seeds {', '.join(map(str, seeds))}",
@@ -91,12 +106,14 @@ def format_fig4(result: dict) -> str:
     for terrain, runs in result["ours"].items():
         lines += [f"#### {terrain}", "", FIG4_HEAD]
         lines += [fig4_row(label, r) for label, r in runs.items()]
-        lines.append("")
+        lines += ["", "CoT by commanded speed (CoT = P / (m g |v_cmd|) grows without bound as |v_cmd| -> 0, so "
+                  "the slow ticks of the ramps and steps rule the mean):", "", *cot_by_speed_table(runs), ""]
     lines += fig4_comparisons(result)
     if result["authors"]:
         lines += ["", "#### The authors' files (their CoT, τ_% and |W_ext| in their own units; contact error, cmd_err, "
                   "falls and gait usage compare)", "", FIG4_HEAD]
         lines += [fig4_row(label, r) for label, r in result["authors"].items()]
+        lines += ["", *cot_by_speed_table(result["authors"])]
     return "\n".join(lines) + "\n"
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import re
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -259,11 +260,13 @@ def gait_figures(rec: profiles.Replay, i: int, ticks: np.ndarray) -> dict:
     share of zero-command ticks in stand."""
     if not ticks.any():
         nan = float("nan")
-        return {**{k: nan for k in (*METRIC_LABELS, "stand_at_zero_pct")}, "usage_pct": [nan] * NUM_GAITS}
+        return {**{k: nan for k in (*METRIC_LABELS, "stand_at_zero_pct")}, "usage_pct": [nan] * NUM_GAITS,
+                "cot_by_speed": [nan] * (len(profiles.COT_SPEED_EDGES) - 1)}
     chosen = rec.commanded_gait[i, ticks]
     still = still_rows(rec.v_cmd[i, ticks])
     return {
         **profiles.summarise_ticks(rec, i, ticks),
+        "cot_by_speed": profiles.cot_by_speed(rec.cot[i, ticks], np.linalg.norm(rec.v_cmd[i, ticks, :2], axis=-1)),
         "external_work_abs": float(np.abs(rec.external_work[i, ticks]).mean()),
         "foot_force": float(np.median(rec.foot_force[i, ticks].max(axis=1))),
         "stride_cv": stride_cv(rec.foot_contact[i, ticks], C.CONTROL_DT),
@@ -284,6 +287,11 @@ def mean_over_runs(runs: list[dict]) -> dict:
     usage = np.array([r["usage_pct"] for r in runs], dtype=float)
     measured = np.isfinite(usage).all(axis=1)
     out["usage_pct"] = (usage[measured].mean(axis=0) if measured.any() else np.full(NUM_GAITS, np.nan)).tolist()
+    if all("cot_by_speed" in r for r in runs):
+        by_speed = np.array([r["cot_by_speed"] for r in runs], dtype=float)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)   # a bin no run reached stays NaN
+            out["cot_by_speed"] = np.nanmean(by_speed, axis=0).tolist()
     out["fell_at_s"] = [r["fell_at_s"] for r in runs if r.get("fell_at_s") is not None]
     return out
 

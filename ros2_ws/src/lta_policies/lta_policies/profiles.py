@@ -212,12 +212,28 @@ def summarise(rec: Replay, i: int) -> dict:
     return {**summarise_ticks(rec, i, live), "falls": int(fell), **fell_at}
 
 
+# [m/s] bins of the commanded speed for Figure 4's CoT by speed (ours): CoT = P / (m g |v_cmd|)
+# grows without bound as |v_cmd| -> 0, so the few slow ticks of the ramps and steps rule its mean.
+COT_SPEED_EDGES = (0.0, 0.25, 1.0, float("inf"))
+
+
+def cot_by_speed(cot: np.ndarray, speed: np.ndarray, edges=COT_SPEED_EDGES) -> list[float]:
+    """The mean CoT (T,) over the ticks whose commanded speed (T,) lies in each bin [a, b) of
+    ``edges``; NaN for a bin with no defined CoT."""
+    out = []
+    for low, high in zip(edges[:-1], edges[1:]):
+        values = cot[(speed >= low) & (speed < high) & np.isfinite(cot)]
+        out.append(float(values.mean()) if len(values) else float("nan"))
+    return out
+
+
 def authors_figures(d: dict[str, np.ndarray]) -> dict:
     """The Figure 4 figures of one of the authors' files (``read_columns``): their CoT,
     musculoskeletal, MWE and stability columns (their units), cmd_err, failed."""
     return {"cot": float(d["CoT"].mean()), "torque_saturation": float(d["musculoskeletal"].mean()),
             "external_work": float(d["MWE"].mean()), "contact_error_pct": float(d["stability"].mean()),
-            "cmd_err": float(d["cmd_err"].mean()), "falls": int(d["failed"].max())}
+            "cmd_err": float(d["cmd_err"].mean()), "falls": int(d["failed"].max()),
+            "cot_by_speed": cot_by_speed(d["CoT"], np.hypot(d["vel_cmd_x"], d["vel_cmd_y"]))}
 
 
 def authors_fig4(paper_data: Path) -> dict[str, dict]:

@@ -84,6 +84,13 @@ def test_cot_optimal_speed_is_where_run_falls_below_trot():
     assert gp.cot_optimal_speed(speeds, trot, trot + 0.1) is None
 
 
+def test_cot_by_speed_bins_the_defined_ticks_by_commanded_speed():
+    cot = np.array([np.nan, 4.0, 2.0, 0.8, 0.6, 0.4])
+    speed = np.array([0.0, 0.1, 0.2, 0.5, 0.9, 1.5])
+    assert profiles.cot_by_speed(cot, speed) == pytest.approx([3.0, 0.7, 0.4])
+    assert np.isnan(profiles.cot_by_speed(cot[:3], speed[:3])[2])
+
+
 def test_stride_cv_counts_touchdowns_after_a_swing():
     regular = np.zeros((100, 2), bool)
     for start in (0, 20, 40, 60, 80):
@@ -178,6 +185,11 @@ def test_fig4_end_to_end_with_a_speed_rule_pi_G(tmp_path, no_shipped_pi_g, capsy
     assert (out / "fig4_gait_radar.png").stat().st_size > 10_000
     assert (out / "fig4_gait_timeline.png").stat().st_size > 10_000
     assert "| π_G speedrule |" in (out / "fig4_gait.md").read_text()
+    assert "CoT at \\|v_cmd\\| ≥ 1 m/s" in printed
+    # The first second of the command ramps to about 0.6 m/s: the slow bin costs most per metre,
+    # the bin from 1 m/s has no tick.
+    slow, middle, fast = r["cot_by_speed"]
+    assert slow > middle > 0 and fast is None
 
 
 def test_fig5_end_to_end_each_variant_on_its_own_robots(tmp_path, no_shipped_pi_g, capsys):
