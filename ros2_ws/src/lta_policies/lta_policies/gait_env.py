@@ -55,9 +55,13 @@ class GaitCommandConfig:
     # Share of commands with ω_z = 0. With ω_z ~ U(−1, 1) alone, a slow straight command was so rare
     # that a π_G stood through Figure 5's sweep up to 0.33 m/s (session 13, iteration 650).
     straight_share: float = 0.0
+    # Share of commands with v_x ~ U(0, slow_vx_max) instead (ours). Straight and slow together were
+    # still so rare (2.5 % of commands) that π_G stood through 0.08-0.17 m/s (session 13, uni).
+    slow_share: float = 0.0
+    slow_vx_max: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("lateral_share", "still_share", "straight_share"):
+        for name in ("lateral_share", "still_share", "straight_share", "slow_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
 
@@ -89,6 +93,8 @@ class GaitTaskCommands:
             target = np.stack([rng.uniform(*cc.vx_range, k),
                                rng.uniform(-cc.vy_max, cc.vy_max, k) * (rng.random(k) < cc.lateral_share),
                                rng.uniform(*cc.yaw_rate_range, k)], axis=1)
+            slow = rng.random(k) < cc.slow_share
+            target[slow, 0] = rng.uniform(0.0, min(cc.slow_vx_max, cc.vx_range[1]), int(slow.sum()))
             target[rng.random(k) < cc.straight_share, 2] = 0.0
             target[rng.random(k) < cc.still_share] = 0.0
             self.v_from[ids] = self.v_cmd[ids]

@@ -1,12 +1,12 @@
 """Train π_G, the gait-selection policy, with rsl_rl's PPO (``python -m lta_policies.train gait``).
 
     python -m lta_policies.train gait --variant {uni,cot,tau,wext,cerr} [--terrain mixed|curriculum|flat|h1|h2|h3]
-        [--policy-ratio K] [--locomotion-policy PI_L.pt] [--max-speed V] [--straight-share S] [--envs N] [--steps N]
-        [--threads N] [--device cpu|cuda] [--iterations K] [--resume RUN_DIR] [--seed S]
+        [--policy-ratio K] [--locomotion-policy PI_L.pt] [--max-speed V] [--straight-share S] [--slow-share S]
+        [--envs N] [--steps N] [--threads N] [--device cpu|cuda] [--iterations K] [--resume RUN_DIR] [--seed S]
 
 The env is lta_policies.gait_env.GaitEnv: the shipped π_L (or --locomotion-policy) frozen inside,
 running every control tick; π_G chooses one of the eight gaits every --policy-ratio ticks (default
-1: at 100 Hz, as the paper). The reward r_G and its variants: lta_policies.gait_rewards. The
+5: at 20 Hz, the paper's ratio of π_L's 500 Hz to π_G's 100 Hz at our 100 Hz π_L). The reward r_G and its variants: lta_policies.gait_rewards. The
 action is categorical (lta_policies.gait_distribution).
 
 Runs go to runs/gait_<variant>_<date>_<time>/ as π_L's do: TensorBoard logs, model_<it>.pt
@@ -44,11 +44,14 @@ GAIT_TERRAINS = (MIXED_TERRAIN, *TERRAINS)
 ENTROPY_COEF = 0.01   # ours: the usual value for a discrete PPO head (π_L's Gaussian uses 0.005)
 # The env settings a run keeps for its whole life: (CLI option, default). Ours: top speed 2.5 m/s,
 # not Supplementary Table 4's 1.5, as Figure 4's profile and Figure 5's sweep go there (and the
-# shipped π_L runs at it).
-RUN_SETTINGS = {"variant": "uni", "terrain": MIXED_TERRAIN, "policy_ratio": 1,
-                "locomotion_policy": str(SHIPPED_LOCOMOTION_POLICY), "max_speed": 2.5, "straight_share": 0.25}
+# shipped π_L runs at it); π_G every 5 control ticks, the paper's ratio of rates (π_L 500 Hz,
+# π_G 100 Hz) at our 100 Hz π_L: choosing every tick, 100 Hz, a π_G flipped between gaits at a
+# steady command (session 13; docs/design.md, "π_G").
+RUN_SETTINGS = {"variant": "uni", "terrain": MIXED_TERRAIN, "policy_ratio": 5,
+                "locomotion_policy": str(SHIPPED_LOCOMOTION_POLICY), "max_speed": 2.5, "straight_share": 0.25,
+                "slow_share": 0.2}
 # What a run recorded before a setting existed trained with.
-SETTINGS_BEFORE = {"straight_share": 0.0}
+SETTINGS_BEFORE = {"straight_share": 0.0, "slow_share": 0.0}
 
 
 def recorded_settings(saved: dict) -> dict:
@@ -58,7 +61,8 @@ def recorded_settings(saved: dict) -> dict:
 
 def gait_commands(settings: dict) -> GaitCommandConfig:
     """π_G's command sampler for a run's settings (training and ship's check alike)."""
-    return GaitCommandConfig(vx_range=(0.0, settings["max_speed"]), straight_share=settings["straight_share"])
+    return GaitCommandConfig(vx_range=(0.0, settings["max_speed"]), straight_share=settings["straight_share"],
+                             slow_share=settings["slow_share"])
 
 
 def make_gait_runner(env: GaitEnv, *, steps: int, log_dir: str | None, device: str, save_interval: int = 50,
@@ -91,13 +95,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--terrain", choices=GAIT_TERRAINS,
                         help="mixed: each episode on a band drawn from flat to h3 roughness (ours); curriculum: "
                              "π_L's adaptive bands; or one terrain for all robots (default: mixed)")
-    parser.add_argument("--policy-ratio", type=int, help="control (π_L) ticks per π_G step (default: 1)")
+    parser.add_argument("--policy-ratio", type=int, help="control (π_L) ticks per π_G step (default: 5: π_G at 20 Hz)")
     parser.add_argument("--locomotion-policy", type=Path,
                         help=f"the frozen π_L's deployment weights (default: {SHIPPED_LOCOMOTION_POLICY.name})")
     parser.add_argument("--max-speed", type=float,
                         help="top commanded v_x [m/s] (default: 2.5, Figure 4's top; Supplementary Table 4 has 1.5)")
     parser.add_argument("--straight-share", type=float,
                         help="share of moving commands with ω_z = 0, as Figure 5's sweep (default: 0.25)")
+    parser.add_argument("--slow-share", type=float,
+                        help="share of commands with v_x ~ U(0, 0.5) m/s, where stand and a moving gait meet "
+                             "(default: 0.2)")
     parser.add_argument("--envs", type=int, default=256, help="parallel robots (default: 256)")
     parser.add_argument("--steps", type=int, default=24, help="π_G steps per env per iteration (default: 24)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
@@ -144,8 +151,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--policy-ratio must be >= 1, got {args.policy_ratio}")
     if args.max_speed is not None and not args.max_speed > 0:
         parser.error(f"--max-speed must be > 0, got {args.max_speed:g}")
-    if args.straight_share is not None and not 0.0 <= args.straight_share <= 1.0:
-        parser.error(f"--straight-share must lie in [0, 1], got {args.straight_share:g}")
+    for option in ("straight_share", "slow_share"):
+        value = getattr(args, option)
+        if value is not None and not 0.0 <= value <= 1.0:
+            parser.error(f"--{option.replace('_', '-')} must lie in [0, 1], got {value:g}")
     if not args.learning_rate > 0:
         parser.error(f"--learning-rate must be > 0, got {args.learning_rate:g}")
     if args.device.startswith("cuda") and not torch.cuda.is_available():

@@ -84,6 +84,15 @@ def test_a_straight_share_of_commands_has_no_yaw_rate():
         GaitCommandConfig(straight_share=1.5)
 
 
+def test_a_slow_share_of_commands_stays_below_half_a_metre_per_second():
+    cfg = GaitCommandConfig(vx_range=(0.0, 2.5), still_share=0.0, slow_share=0.5)
+    commands = GaitTaskCommands(4000, 0.01, np.random.default_rng(0), cfg)
+    commands.update(np.zeros(4000))
+    below = commands.v_to[:, 0] < 0.5
+    # Half drawn from U(0, 0.5), and a fifth of the other half from U(0, 2.5).
+    assert 0.55 < below.mean() < 0.65
+
+
 def test_stand_is_paid_only_at_zero_command():
     env = small_env(commands=GaitCommandConfig(still_share=1.0))   # every command zero
     env.step(gaits(STAND, TROT, STAND, RUN))
@@ -159,7 +168,8 @@ def test_train_gait_smoke_run_resumes_and_ships(tmp_path, capsys):
     assert sessions[1]["variant"] == "uni" and sessions[1]["start_iteration"] == 1 and sessions[1]["end_iteration"] == 2
     assert (run / "model_2.pt").is_file()
     assert config["settings"]["straight_share"] == 0.25 and config["env"]["commands"]["straight_share"] == 0.25
-    assert config["settings"]["max_speed"] == 2.5
+    assert config["settings"]["max_speed"] == 2.5 and config["settings"]["policy_ratio"] == 5
+    assert config["env"]["commands"]["slow_share"] == 0.2
 
     from lta_policies.ship import main as ship_main
 
@@ -177,12 +187,13 @@ def test_a_run_recorded_before_straight_commands_resumes_and_ships_without_them(
     assert train_main([*SMALL, "--iterations", "1", "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
     config = json.loads((run / "config.json").read_text())
-    del config["settings"]["straight_share"]
+    del config["settings"]["straight_share"], config["settings"]["slow_share"]
     (run / "config.json").write_text(json.dumps(config))
     with pytest.raises(SystemExit):   # it trained with none: asking for some is asking for another run
         train_main([*SMALL, "--iterations", "2", "--straight-share", "0.25", "--resume", str(run)])
     assert train_main([*SMALL, "--iterations", "2", "--resume", str(run)]) == 0
-    assert json.loads((run / "config.json").read_text())["env"]["commands"]["straight_share"] == 0.0
+    commands = json.loads((run / "config.json").read_text())["env"]["commands"]
+    assert commands["straight_share"] == 0.0 and commands["slow_share"] == 0.0
 
     from lta_policies.ship import main as ship_main
 
@@ -190,11 +201,12 @@ def test_a_run_recorded_before_straight_commands_resumes_and_ships_without_them(
                       "--threads", "1"]) == 0
 
 
+@pytest.mark.parametrize("option", ["--straight-share", "--slow-share"])
 @pytest.mark.parametrize("value", ["-0.1", "1.5"])
-def test_straight_share_outside_zero_to_one_is_refused(value, capsys):
+def test_a_share_outside_zero_to_one_is_refused(option, value, capsys):
     with pytest.raises(SystemExit):
-        train_main([*SMALL, "--straight-share", value])
-    assert "--straight-share must lie in [0, 1]" in capsys.readouterr().err
+        train_main([*SMALL, option, value])
+    assert f"{option} must lie in [0, 1]" in capsys.readouterr().err
 
 
 def test_a_pi_L_file_is_not_a_pi_G():
