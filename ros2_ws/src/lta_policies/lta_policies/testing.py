@@ -1,4 +1,5 @@
-"""Hand-made deployed policies for tests: a π_G whose choices a test can work out by hand."""
+"""Hand-made deployed policies for tests: a π_G whose choices a test can work out by hand; and a
+way to test the stack as if no π_G were shipped."""
 
 from __future__ import annotations
 
@@ -21,3 +22,14 @@ def write_linear_gait_policy(path: Path, weight: np.ndarray, bias: np.ndarray, i
                                "mlp.0.weight": torch.as_tensor(weight, dtype=torch.float32),
                                "mlp.0.bias": torch.as_tensor(bias, dtype=torch.float32)}}, path)
     return path
+
+
+def hide_shipped_gait_policy(monkeypatch, tmp_path: Path) -> Path:
+    """Make the default π_G file (policy_file.DEFAULT_GAIT_POLICY, as the selector node and
+    ``lta_bringup.run`` read it) a path with no file, whatever lta_policies/data holds."""
+    from lta_policies import gait_selector_node, policy_file
+
+    missing = tmp_path / "data" / policy_file.DEFAULT_GAIT_POLICY.name
+    for module in (policy_file, gait_selector_node):
+        monkeypatch.setattr(module, "DEFAULT_GAIT_POLICY", missing)
+    return missing

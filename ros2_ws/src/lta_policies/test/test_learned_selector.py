@@ -22,7 +22,7 @@ from lta_bgs.gaits import BOUND, HOP, LIMP, NUM_GAITS, RUN, STAND, TROT  # noqa:
 from lta_policies.gait_observation import GAIT_OBS_DIM, DeployedGaitChoice, gait_observation_terms  # noqa: E402
 from lta_policies.gait_selector_node import RELIABLE, GaitSelectorNode  # noqa: E402
 from lta_policies.policy_file import load_gait_policy_file  # noqa: E402
-from lta_policies.testing import write_linear_gait_policy  # noqa: E402
+from lta_policies.testing import hide_shipped_gait_policy, write_linear_gait_policy  # noqa: E402
 from lta_core import constants  # noqa: E402
 from lta_core.ros import conversions  # noqa: E402
 from lta_core.ros.node_runtime import NodeConfigError  # noqa: E402
@@ -198,6 +198,18 @@ def test_a_runs_own_actor_takes_its_ratio_and_variant_from_the_runs_config(tmp_p
         load_gait_policy_file(run / "actor.pt")
 
 
+def test_run_checks_the_default_pi_G_before_starting_anything(tmp_path, monkeypatch, capsys):
+    from lta_bringup import run
+
+    hide_shipped_gait_policy(monkeypatch, tmp_path)
+    parser = run.build_parser()
+    args = parser.parse_args(["sim", "--no-record", "--selector", "learned"])
+    with pytest.raises(SystemExit):
+        run.check_input_files(args, run.selected_nodes(args, parser), parser)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no trained π_G at" in err and "train gait --variant uni" in err
+
+
 # --- bad π_G files ---------------------------------------------------------------------------------
 def bad_files(tmp_path) -> list[tuple[str, str]]:
     (tmp_path / "corrupt.pt").write_text("PK garbage")
@@ -209,7 +221,8 @@ def bad_files(tmp_path) -> list[tuple[str, str]]:
             (str(tmp_path / "ratio.pt"), "settings.policy_ratio must be an integer >= 1, got 0")]
 
 
-def test_the_node_refuses_a_missing_corrupt_or_wrong_size_pi_G(tmp_path):
+def test_the_node_refuses_a_missing_corrupt_or_wrong_size_pi_G(tmp_path, monkeypatch):
+    hide_shipped_gait_policy(monkeypatch, tmp_path)
     cases = [(None, "no trained π_G at .*pi_G_uni.pt .*train gait --variant uni"),
              (str(tmp_path / "none.pt"), "no π_G file"), *bad_files(tmp_path)]
     for path, needle in cases:
@@ -225,7 +238,7 @@ def test_the_node_refuses_a_missing_corrupt_or_wrong_size_pi_G(tmp_path):
 
 
 def test_run_refuses_a_bad_pi_G_in_one_line_before_starting_anything(tmp_path):
-    cases = [([], "no trained π_G at"), (["--gait-policy", str(tmp_path / "none.pt")], "--gait-policy: no such file"),
+    cases = [(["--gait-policy", str(tmp_path / "none.pt")], "--gait-policy: no such file"),
              *((["--gait-policy", path], needle) for path, needle in bad_files(tmp_path))]
     for args, needle in cases:
         result = subprocess.run([sys.executable, "-m", "lta_bringup.run", "sim", "--no-record", "--selector",

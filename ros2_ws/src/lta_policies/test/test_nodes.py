@@ -14,6 +14,7 @@ from lta_bgs.gaits import BOUND, RUN, STAND, TROT  # noqa: E402
 from lta_policies.commands import froude_gait  # noqa: E402
 from lta_policies.gait_selector_node import GaitSelectorNode  # noqa: E402
 from lta_policies.locomotion_node import RELIABLE, LocomotionPolicyNode  # noqa: E402
+from lta_policies.testing import hide_shipped_gait_policy  # noqa: E402
 from lta_core import constants  # noqa: E402
 from lta_core.ros import conversions  # noqa: E402
 from lta_core.ros.node_runtime import NodeConfigError  # noqa: E402
@@ -46,7 +47,8 @@ def test_override_wins_and_auto_releases_it():
         assert got[1].source == GaitCommand.SOURCE_OVERRIDE and got[3].source == GaitCommand.SOURCE_RULE
 
 
-def test_learned_selector_refuses_without_a_checkpoint():
+def test_learned_selector_refuses_without_a_checkpoint(tmp_path, monkeypatch):
+    hide_shipped_gait_policy(monkeypatch, tmp_path)
     rclpy.init(args=["--ros-args", "-p", "selector:=learned"])
     try:
         with pytest.raises(NodeConfigError, match="no trained π_G|none exists"):
