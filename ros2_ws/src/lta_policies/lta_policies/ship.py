@@ -90,7 +90,9 @@ def lineage(run_dir: Path, end_iteration: int, root_command: str | None, checkpo
         sessions = json.loads(provenance.read_text())["sessions"] if provenance.exists() else []
         sessions = [x for x in sessions if trained_it(x, end_iteration, checkpoint)]
         steps = config["env"]["num_envs"] * config["runner"]["num_steps_per_env"]
-        common = {"run": run_dir.name, "stance_feet": config["env"].get("stance_feet", DEFAULT_STANCE_FEET)}
+        common = {"run": run_dir.name}
+        if config.get("policy") != "gait":   # π_G's env takes the frozen π_L's, recorded with it
+            common["stance_feet"] = config["env"].get("stance_feet", DEFAULT_STANCE_FEET)
         run_stages = []
         if sessions:
             ends = [x["start_iteration"] for x in sessions[1:]] + [end_iteration]

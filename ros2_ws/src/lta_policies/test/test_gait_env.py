@@ -179,6 +179,7 @@ def test_train_gait_smoke_run_resumes_and_ships(tmp_path, capsys):
     assert record["iteration"] == 2 and record["policy"] == "gait" and record["variant"] == "uni"
     # One stage per session; each collected two iterations (a resume re-runs the checkpoint's number).
     assert [s["run"] for s in record["stages"]] == [run.name] * 2 and record["samples"] == 4 * 16
+    assert not any("stance_feet" in s for s in record["stages"])   # π_L's setting, not π_G's
     assert set(record["evaluation"]["terrains"]) == {"flat", "h2"}
     assert load_gait_policy(out_dir / "pi_G_uni.pt").obs_dim == 74
 
