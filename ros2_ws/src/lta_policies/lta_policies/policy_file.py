@@ -164,7 +164,8 @@ def gait_policy_record(path: Path) -> dict:
             if record.get("policy") != "gait":
                 return {}
             record = {"variant": record["settings"]["variant"], "settings": record["settings"]}
-        record.get("settings", {}).get("policy_ratio")
+        if not isinstance(record.get("settings", {}), dict):
+            raise TypeError("settings is not a mapping")
     except (OSError, ValueError, AttributeError, KeyError, TypeError) as error:
         raise ValueError(f"{source} is not a π_G record ({type(error).__name__}: {error})") from error
     return record

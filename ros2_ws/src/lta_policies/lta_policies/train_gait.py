@@ -6,8 +6,9 @@
 
 The env is lta_policies.gait_env.GaitEnv: the shipped π_L (or --locomotion-policy) frozen inside,
 running every control tick; π_G chooses one of the eight gaits every --policy-ratio ticks (default
-5: at 20 Hz, the paper's ratio of π_L's 500 Hz to π_G's 100 Hz at our 100 Hz π_L). The reward r_G and its variants: lta_policies.gait_rewards. The
-action is categorical (lta_policies.gait_distribution).
+5: at 20 Hz, the paper's ratio of π_L's 500 Hz to π_G's 100 Hz at our 100 Hz π_L). The reward r_G
+and its variants: lta_policies.gait_rewards. The action is categorical
+(lta_policies.gait_distribution).
 
 Runs go to runs/gait_<variant>_<date>_<time>/ as π_L's do: TensorBoard logs, model_<it>.pt
 checkpoints, config.json, provenance.json (command, commit, seed, the frozen π_L and its sha256,
