@@ -298,8 +298,18 @@ def test_node_processes_die_with_a_killed_orchestrator(tmp_path):
         except FileNotFoundError:
             return True
 
+    def described(pid: int) -> str:  # what a process that stayed was doing, for the failure message
+        try:
+            state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+            wchan = open(f"/proc/{pid}/wchan").read()
+            cmdline = open(f"/proc/{pid}/cmdline").read().replace("\0", " ")[:200]
+            return f"{pid} state {state} waiting in {wchan or '?'}: {cmdline}"
+        except OSError:
+            return f"{pid} gone"
+
     try:
-        assert wait_until(lambda: all(gone(pid) for pid in pids), timeout=15), "orphaned node processes"
+        assert wait_until(lambda: all(gone(pid) for pid in pids), timeout=15), \
+            "orphaned node processes: " + "; ".join(described(pid) for pid in pids if not gone(pid))
     finally:
         for pid in pids:
             if not gone(pid):
