@@ -239,6 +239,61 @@ def test_ctrl_c_while_a_node_still_imports_stops_it_cleanly_once_it_can():
     assert slow.process.returncode == 0 and time.monotonic() - started < 10, "escalated to SIGTERM"
 
 
+NESTED_STOP_SIGNALS = """
+import os, signal, sys
+from rclpy.node import Node
+from lta_core.ros.node_runtime import run_node
+
+sent = 0
+
+def in_stop_handler(frame) -> bool:
+    handler = signal.getsignal(signal.SIGTERM)
+    code = getattr(getattr(handler, "__func__", handler), "__code__", None)
+    while frame is not None and frame.f_code is not code:
+        frame = frame.f_back
+    return frame is not None
+
+def send_another(frame, event, arg):  # one more SIGTERM at each line the stop handler runs
+    global sent
+    if event == "call":
+        return send_another if in_stop_handler(frame) else None
+    if event == "line" and sent < 20:
+        sent += 1
+        os.kill(os.getpid(), signal.SIGTERM)
+    return send_another
+
+def traced_node():
+    sys.settrace(send_another)
+    return Node("lta_nested")
+
+print("exit", run_node(traced_node), "after", sent, "nested signals", flush=True)
+"""
+
+
+def test_a_stop_signal_that_lands_inside_the_stop_handler_does_not_hang_the_node():
+    """A killed orchestrator's node gets SIGTERM more than once, microseconds apart: the kernel sends
+    the parent-death signal each time the node passes to another of the dying parent's threads. A
+    stop handler that took a lock (threading.Event.set) deadlocked when the next one landed in it."""
+    for _ in range(3):  # the first signal may land while the tracer itself runs: then none nests
+        child = subprocess.Popen([sys.executable, "-c", NESTED_STOP_SIGNALS], stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True)
+        try:
+            for line in child.stdout:
+                if READY_LINE in line:
+                    break
+            child.terminate()
+            out = child.communicate(timeout=20)[0]
+        finally:
+            if child.poll() is None:
+                child.kill()
+                child.communicate()
+                pytest.fail("the node hung in its stop handler")
+        assert child.returncode == 0 and "exit 0 after" in out, out
+        if "after 0 nested" not in out:
+            return
+    pytest.fail("no signal landed inside the stop handler in 3 tries")
+
+
 def start_stack(record) -> tuple[subprocess.Popen, list[str], list[int]]:
     """The bridge and the recorder through the CLI, until ready: (process, its lines, node PIDs)."""
     run = subprocess.Popen([sys.executable, "-m", "lta_bringup.run", "sim", "--nodes", "bridge,recorder",

@@ -11,7 +11,6 @@ import gc
 import os
 import signal
 import sys
-import threading
 import time
 from typing import Callable
 
@@ -102,6 +101,19 @@ def die_with_parent() -> bool:
     return os.getppid() == int(parent)
 
 
+class StopRequest:
+    """Set by SIGINT and SIGTERM. A plain attribute, not a ``threading.Event``: ``Event.set`` takes
+    a lock, and a second signal that lands while the first handler holds it deadlocks the process.
+    That happens: a killed orchestrator's nodes get SIGTERM once for each of its threads that they
+    pass to as it dies (the parent-death signal)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def request(self, signum=None, frame=None) -> None:
+        self.requested = True
+
+
 def run_node(make_node: Callable[[], object], args: list[str] | None = None) -> int:
     """One node in this process: ``run_nodes([make_node], args)``."""
     return run_nodes([make_node], args)
@@ -121,14 +133,14 @@ def run_nodes(factories: list[Callable[[], object]], args: list[str] | None = No
     from rclpy.signals import SignalHandlerOptions
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
+    stop = StopRequest()
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, stop.request)
     # The orchestrator starts its nodes with SIGINT blocked: one that came during the imports
     # is delivered now, to the handler, and stops the node cleanly once it is built.
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     if not die_with_parent():
-        stop.set()
+        stop.request()
     nodes = []
     try:
         try:
@@ -146,7 +158,7 @@ def run_nodes(factories: list[Callable[[], object]], args: list[str] | None = No
         print(READY_LINE, flush=True)
         for node in nodes:
             executor.add_node(node)
-        while not stop.is_set() and rclpy.ok():
+        while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         drain_until = time.monotonic() + max(getattr(node, "drain_seconds", 0.0) for node in nodes)
         while time.monotonic() < drain_until and rclpy.ok():
