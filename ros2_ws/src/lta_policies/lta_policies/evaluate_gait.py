@@ -94,7 +94,7 @@ def cot_by_speed_table(runs: dict[str, dict]) -> list[str]:
     lines = ["| run | " + " | ".join(f"CoT at \\|v_cmd\\| {b} m/s" for b in bins) + " |",
              "|---|" + "---|" * len(bins)]
     lines += [f"| {label} | " + " | ".join(_number(v, ".3f") for v in r["cot_by_speed"]) + " |"
-              for label, r in runs.items() if "cot_by_speed" in r]
+              for label, r in runs.items()]
     return lines
 
 

@@ -287,11 +287,10 @@ def mean_over_runs(runs: list[dict]) -> dict:
     usage = np.array([r["usage_pct"] for r in runs], dtype=float)
     measured = np.isfinite(usage).all(axis=1)
     out["usage_pct"] = (usage[measured].mean(axis=0) if measured.any() else np.full(NUM_GAITS, np.nan)).tolist()
-    if all("cot_by_speed" in r for r in runs):
-        by_speed = np.array([r["cot_by_speed"] for r in runs], dtype=float)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)   # a bin no run reached stays NaN
-            out["cot_by_speed"] = np.nanmean(by_speed, axis=0).tolist()
+    by_speed = np.array([r["cot_by_speed"] for r in runs], dtype=float)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)   # a bin no run reached stays NaN
+        out["cot_by_speed"] = np.nanmean(by_speed, axis=0).tolist()
     out["fell_at_s"] = [r["fell_at_s"] for r in runs if r.get("fell_at_s") is not None]
     return out
 

@@ -1,0 +1,195 @@
+"""Train the paper's π_L ablation study at equal budget: π_L^bio, π_L^noβ and π_L^noSE.
+
+    python -m lta_policies.ablation_training [--iterations 2000] [--seed 1] [--envs 256] [--steps 24]
+        [--threads N] [--precision bf16] [--study-dir runs/ablation_study] [--variants bio,no_beta,no_se]
+        [--ship]
+
+One recipe for the three, the paper's: ``train locomotion --recipe flat`` (flat ground, Supplementary
+Table 4's commands, every reward and PPO setting at train's defaults), with the same robots, steps
+per iteration, iterations, seed, precision and threads. The variants train one after another
+(one training at a time on a small machine), each in <study-dir>/<variant>/. Run the same command
+again after an interruption (Ctrl-C, a kill, a machine that went away): a finished variant is
+skipped, an interrupted one resumes from its newest checkpoint (``train --resume``) for the
+iterations it still lacks, a missing one starts. Ctrl-C stops the running training cleanly (it
+saves) and starts no other.
+
+Equal budget also means the same code: the study records the commit it started at in
+<study-dir>/study.json and warns when it goes on at another one (each run's provenance names its own).
+With ``--ship`` the finished study is shipped into lta_policies/data as ``STUDY_FILES`` names it
+(``lta_policies.ship``; the flat-only π_L^bio is its own file, apart from the default π_L), and the
+evaluation command (``lta_policies.ablations``) is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from lta_policies import DATA_DIR
+from lta_policies.observation import VARIANTS
+from lta_policies.train import PRECISIONS, checkpoint_iterations, git_commit
+
+RECIPE = "flat"
+# The study's deployment files: the ablations under the issue's names; its bio apart from the
+# default π_L (pi_L_bio.pt), which trains on a terrain curriculum.
+STUDY_FILES = {"bio": "pi_L_bio_flat", "no_beta": "pi_L_no_beta", "no_se": "pi_L_no_se"}
+# The settings that make the budget and the numbers: one study keeps them (threads only change speed).
+BUDGET = ("iterations", "seed", "envs", "steps", "precision")
+
+
+def study_run(variant_dir: Path) -> Path | None:
+    """The training run of one variant of the study, None before it started; ValueError when the
+    folder holds several (the study would no longer know which one is its run)."""
+    runs = sorted(p for p in variant_dir.glob("locomotion_*") if p.is_dir()) if variant_dir.is_dir() else []
+    if len(runs) > 1:
+        raise ValueError(f"{variant_dir} holds {len(runs)} runs ({', '.join(r.name for r in runs)}); "
+                         "keep the study's one and move the others away")
+    return runs[0] if runs else None
+
+
+def last_saved(run: Path | None) -> int | None:
+    """The iteration of a run's newest checkpoint, None before its first."""
+    saved = checkpoint_iterations(run) if run is not None else []
+    return saved[-1] if saved else None
+
+
+def finished(run: Path | None, iterations: int) -> bool:
+    """``train --iterations N`` runs iterations 0 to N - 1 and saves the last."""
+    last = last_saved(run)
+    return last is not None and last >= iterations - 1
+
+
+def train_command(variant: str, args: argparse.Namespace, run: Path | None) -> list[str]:
+    """The ``train`` command that brings ``variant`` to ``args.iterations``: a fresh run, or the
+    resumption of ``run`` for the iterations it lacks (a resumed run goes on at the iteration of its
+    newest checkpoint, which it runs again). The recipe and settings are the study's."""
+    common = ["--envs", str(args.envs), "--steps", str(args.steps), "--threads", str(args.threads),
+              "--precision", args.precision, "--save-interval", str(args.save_interval)]
+    base = [sys.executable, "-m", "lta_policies.train", "locomotion"]
+    last = last_saved(run)
+    if last is None:
+        return [*base, "--variant", variant, "--recipe", RECIPE, "--seed", str(args.seed),
+                "--iterations", str(args.iterations), "--runs-dir", str(args.study_dir / variant), *common]
+    return [*base, "--variant", variant, "--resume", str(run), "--iterations", str(args.iterations - last), *common]
+
+
+class Trainer:
+    """Runs one ``train`` at a time. Ctrl-C reaches the training too (the same process group), which
+    saves and exits; SIGTERM to this process is passed on to it. Either way no other one starts."""
+
+    def __init__(self) -> None:
+        self.child: subprocess.Popen | None = None
+        self.stopped = False
+
+    def on_signal(self, signum, frame) -> None:
+        self.stopped = True
+        if signum == signal.SIGTERM and self.child is not None and self.child.poll() is None:
+            self.child.terminate()
+
+    def run(self, command: list[str]) -> int:
+        self.child = subprocess.Popen(command)
+        code = self.child.wait()
+        self.child = None
+        return code
+
+
+def record_commit(study_dir: Path, args: argparse.Namespace) -> None:
+    """Write the study's commit and settings at its start; warn when it goes on at another commit."""
+    path = study_dir / "study.json"
+    commit = git_commit()
+    settings = {k: getattr(args, k) for k in BUDGET}
+    if path.is_file():
+        recorded = json.loads(path.read_text())
+        if recorded["commit"] != commit:
+            print(f"[ablation_training] warning: the study started at commit {recorded['commit']}, this is "
+                  f"{commit}; equal budget wants one commit for the three", flush=True)
+        if recorded["settings"] != settings:
+            raise ValueError(f"{path} records {recorded['settings']}; this command asks {settings}. "
+                             "Go on with the study's settings, or start another --study-dir")
+        return
+    study_dir.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"commit": commit, "recipe": RECIPE, "settings": settings}, indent=2) + "\n")
+
+
+def ship(study_dir: Path, variants: list[str]) -> int:
+    for variant in variants:
+        run = study_run(study_dir / variant)
+        code = subprocess.run([sys.executable, "-m", "lta_policies.ship", str(run),
+                               "--name", STUDY_FILES[variant]]).returncode
+        if code != 0:
+            return code
+    flags = " ".join(f"--{v.replace('_', '-')} {DATA_DIR / STUDY_FILES[v]}.pt" for v in VARIANTS)
+    print(f"[ablation_training] evaluate: python -m lta_policies.ablations {flags} --out docs/results", flush=True)
+    return 0
+
+
+def train_all(trainer: Trainer, variants: list[str], args: argparse.Namespace) -> int:
+    for variant in variants:
+        run = study_run(args.study_dir / variant)
+        if finished(run, args.iterations):
+            print(f"[ablation_training] {variant}: done ({run}, iteration {last_saved(run)})", flush=True)
+            continue
+        start = "starting" if last_saved(run) is None else f"resuming {run} at iteration {last_saved(run)}"
+        print(f"[ablation_training] {variant}: {start}; {args.iterations} iterations in all", flush=True)
+        code = trainer.run(train_command(variant, args, run))
+        run = study_run(args.study_dir / variant)
+        if code != 0 or trainer.stopped or not finished(run, args.iterations):
+            print(f"[ablation_training] {variant} stopped at iteration {last_saved(run)} of {args.iterations - 1} "
+                  f"(exit code {code}); run the same command to go on", file=sys.stderr, flush=True)
+            return code or 1
+    print("[ablation_training] trained: " + ", ".join(f"{v} {study_run(args.study_dir / v)}" for v in variants),
+          flush=True)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lta_policies.ablation_training", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--iterations", type=int, default=2000,
+                        help="PPO iterations per variant (default: 2000, 12.3 M samples at 256 x 24)")
+    parser.add_argument("--seed", type=int, default=1, help="the seed of every variant (default: 1)")
+    parser.add_argument("--envs", type=int, default=256, help="parallel robots (default: 256)")
+    parser.add_argument("--steps", type=int, default=24, help="control steps per robot per iteration (default: 24)")
+    parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
+                        help="MuJoCo and torch threads (default: all cores)")
+    parser.add_argument("--precision", choices=PRECISIONS, default="bf16",
+                        help="the PPO update's precision (default: bf16, the faster on CPUs; train --help)")
+    parser.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations (default: 50)")
+    parser.add_argument("--study-dir", type=Path, default=Path("runs/ablation_study"),
+                        help="where the three runs go (default: runs/ablation_study)")
+    parser.add_argument("--variants", default=",".join(VARIANTS),
+                        help=f"comma-separated, in this order (default: {','.join(VARIANTS)})")
+    parser.add_argument("--ship", action="store_true",
+                        help="once all are trained, ship them into lta_policies/data (STUDY_FILES)")
+    args = parser.parse_args(argv)
+    variants = [v.strip() for v in args.variants.split(",") if v.strip()]
+    if not variants or set(variants) - set(VARIANTS) or len(set(variants)) < len(variants):
+        parser.error(f"--variants: each of {', '.join(VARIANTS)} at most once")
+    for name in ("iterations", "envs", "steps", "threads", "save_interval"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} must be >= 1")
+    try:
+        record_commit(args.study_dir, args)
+        for variant in variants:   # one run per variant, checked before any training starts
+            study_run(args.study_dir / variant)
+    except ValueError as error:
+        print(f"[ablation_training] error: {error}", file=sys.stderr)
+        return 2
+
+    trainer = Trainer()
+    previous = {sig: signal.signal(sig, trainer.on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        code = train_all(trainer, variants, args)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return ship(args.study_dir, variants) if code == 0 and args.ship else code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

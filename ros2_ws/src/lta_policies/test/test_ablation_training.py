@@ -1,0 +1,99 @@
+"""The ablation study's training driver: one recipe and budget for every variant, resumable."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import pytest
+
+from lta_policies import ablation_training
+from lta_policies.train import checkpoint_iterations
+
+TINY = ["--iterations", "2", "--envs", "4", "--steps", "4", "--threads", "1", "--precision", "fp32",
+        "--save-interval", "1"]
+
+
+def sessions(run) -> list[dict]:
+    return json.loads((run / "provenance.json").read_text())["sessions"]
+
+
+def test_the_variants_train_alike_and_a_rerun_skips_the_finished_and_resumes_the_interrupted(tmp_path, capsys):
+    study = tmp_path / "study"
+    args = [*TINY, "--variants", "bio,no_beta", "--study-dir", str(study)]
+    assert ablation_training.main(args) == 0
+    runs = {v: ablation_training.study_run(study / v) for v in ("bio", "no_beta")}
+    for variant, run in runs.items():
+        assert run.name.startswith(f"locomotion_{variant}_") and checkpoint_iterations(run) == [0, 1]
+        (session,) = sessions(run)
+        assert (session["recipe"], session["seed"], session["end_iteration"]) == ("flat", 1, 1)
+    recorded = json.loads((study / "study.json").read_text())
+    assert recorded["recipe"] == "flat" and recorded["settings"]["iterations"] == 2
+
+    (runs["no_beta"] / "model_1.pt").unlink()   # as if killed after its first checkpoint
+    capsys.readouterr()
+    assert ablation_training.main(args) == 0
+    out = capsys.readouterr().out
+    assert f"bio: done ({runs['bio']}, iteration 1)" in out
+    assert f"no_beta: resuming {runs['no_beta']} at iteration 0" in out
+    assert len(sessions(runs["bio"])) == 1 and checkpoint_iterations(runs["no_beta"]) == [0, 1]
+    resumed = sessions(runs["no_beta"])[-1]
+    assert (resumed["start_iteration"], resumed["end_iteration"], resumed["seed"]) == (0, 1, 1)
+
+
+def test_a_study_goes_on_only_with_its_own_budget(tmp_path, capsys):
+    study = tmp_path / "study"
+    study.mkdir()
+    settings = {"iterations": 2000, "seed": 1, "envs": 256, "steps": 24, "precision": "bf16"}
+    (study / "study.json").write_text(json.dumps({"commit": "abc", "recipe": "flat", "settings": settings}))
+    assert ablation_training.main([*TINY, "--study-dir", str(study)]) == 2
+    err = capsys.readouterr().err
+    assert "this command asks" in err and "another --study-dir" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_variant_folder_with_two_runs_is_refused_before_any_training(tmp_path, capsys):
+    study = tmp_path / "study"
+    for name in ("locomotion_no_se_20260101_000000", "locomotion_no_se_20260102_000000"):
+        (study / "no_se" / name).mkdir(parents=True)
+    assert ablation_training.main([*TINY, "--study-dir", str(study)]) == 2
+    assert "holds 2 runs" in capsys.readouterr().err
+    assert not (study / "bio").exists()
+
+
+@pytest.mark.parametrize("bad", [["--variants", "bio,bio"], ["--variants", "beta"], ["--iterations", "0"]])
+def test_bad_options_are_refused(tmp_path, bad):
+    with pytest.raises(SystemExit) as exit_info:
+        ablation_training.main([*TINY, *bad, "--study-dir", str(tmp_path)])
+    assert exit_info.value.code == 2
+
+
+def test_a_resumption_asks_train_for_the_iterations_left(tmp_path):
+    run = tmp_path / "no_se" / "locomotion_no_se_20260101_000000"
+    run.mkdir(parents=True)
+    args = argparse.Namespace(
+        iterations=2000, seed=1, envs=256, steps=24, threads=2, precision="bf16", save_interval=50,
+        study_dir=tmp_path)
+    fresh = ablation_training.train_command("no_se", args, None)
+    assert fresh[fresh.index("--recipe") + 1] == "flat" and fresh[fresh.index("--iterations") + 1] == "2000"
+    (run / "model_1200.pt").touch()
+    resumed = ablation_training.train_command("no_se", args, run)
+    assert resumed[resumed.index("--resume") + 1] == str(run) and "--recipe" not in resumed
+    assert resumed[resumed.index("--iterations") + 1] == "800"   # iterations 1200 to 1999
+    assert not ablation_training.finished(run, 2000)
+    (run / "model_1999.pt").touch()
+    assert ablation_training.finished(run, 2000)
+
+
+def test_ship_names_the_study_files_and_prints_the_evaluation(tmp_path, monkeypatch, capsys):
+    for variant in ablation_training.VARIANTS:
+        (tmp_path / variant / f"locomotion_{variant}_20260101_000000").mkdir(parents=True)
+    shipped = []
+
+    class Done:
+        returncode = 0
+
+    monkeypatch.setattr(ablation_training.subprocess, "run", lambda command: shipped.append(command) or Done())
+    assert ablation_training.ship(tmp_path, list(ablation_training.VARIANTS)) == 0
+    assert [c[c.index("--name") + 1] for c in shipped] == ["pi_L_bio_flat", "pi_L_no_beta", "pi_L_no_se"]
+    out = capsys.readouterr().out
+    assert "lta_policies.ablations --bio" in out and "pi_L_no_se.pt" in out
