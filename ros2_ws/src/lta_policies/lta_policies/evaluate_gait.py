@@ -146,7 +146,8 @@ def format_fig5(result: dict, full: bool = True) -> str:
         for run, p in t["policies"].items():
             phases = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in p["transition_phases"]) or "none"
             leaves = "%.2f m/s" % p["leaves_trot_at"] if p["leaves_trot_at"] is not None else "never"
-            lines += [f"- {run}: transition phases [m/s] {phases}; trot under half the ticks from {leaves}"]
+            lines += [f"- {run}: transition phases [m/s] {phases}; leaves trot (under half the ticks, "
+                      f"after it trotted) at {leaves}"]
         lines.append("")
         for run, p in t["policies"].items():
             lines += [f"Correlation over the speeds, {terrain}, {run} (Fig. 5b):", ""]

@@ -102,6 +102,17 @@ def transition_phases(speeds: np.ndarray, in_transition: np.ndarray) -> list[tup
     return phases
 
 
+def leaves_trot_at(speeds: np.ndarray, trot_pct: np.ndarray) -> float | None:
+    """The first speed where trot has under half the ticks after it had half or more at a lower
+    one: where π_G gives trot up for a faster gait, not the slow speeds it stands through before it
+    trots. None when it never trots, or never gives trot up."""
+    trots = np.flatnonzero((speeds > 0) & (trot_pct >= 50.0))
+    if not len(trots):
+        return None
+    later = np.flatnonzero((np.arange(len(speeds)) > trots[0]) & (trot_pct < 50.0))
+    return float(speeds[later[0]]) if len(later) else None
+
+
 def cot_optimal_speed(speeds: np.ndarray, cot_slow: np.ndarray, cot_fast: np.ndarray) -> float | None:
     """λ^CoT: the speed where the fast gait's CoT first falls below the slow gait's (linear between
     the two speeds around the crossing); None when it never does."""
@@ -410,13 +421,11 @@ def sweep_summary(speeds: np.ndarray, table: dict[str, list[dict]]) -> dict:
         if run in held:
             continue
         usage = np.array([cell["usage_pct"] for cell in table[run]], dtype=float)
-        moving = (speeds > 0) & np.isfinite(usage[:, TROT])
-        below = np.flatnonzero(moving & (usage[:, TROT] < 50.0))
         names, matrix = correlation_matrix({key: column(run, key) for key in FIG5_METRICS})
         mask = transition_speeds(usage)
         summary["policies"][run] = {
             "transition_speeds": mask.tolist(), "transition_phases": transition_phases(speeds, mask),
-            "leaves_trot_at": float(speeds[below[0]]) if len(below) else None,
+            "leaves_trot_at": leaves_trot_at(speeds, usage[:, TROT]),
             "correlation": {"names": names, "matrix": matrix.tolist()},
         }
     return summary

@@ -84,6 +84,15 @@ def test_cot_optimal_speed_is_where_run_falls_below_trot():
     assert gp.cot_optimal_speed(speeds, trot, trot + 0.1) is None
 
 
+def test_trot_is_left_where_a_faster_gait_takes_over_not_where_pi_g_still_stands():
+    speeds = np.array([0.0, 0.1, 0.2, 0.3, 0.4, 0.5])
+    #                stand  stand trot  trot  run  (no ticks)
+    trot = np.array([0.0, 10.0, 90.0, 60.0, 20.0, np.nan])
+    assert gp.leaves_trot_at(speeds, trot) == 0.4
+    assert gp.leaves_trot_at(speeds, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])) is None      # never trots
+    assert gp.leaves_trot_at(speeds, np.array([100.0, 100, 100, 100, 100, 100])) is None  # never leaves it
+
+
 def test_cot_by_speed_bins_the_defined_ticks_by_commanded_speed():
     cot = np.array([np.nan, 4.0, 2.0, 0.8, 0.6, 0.4])
     speed = np.array([0.0, 0.1, 0.2, 0.5, 0.9, 1.5])
