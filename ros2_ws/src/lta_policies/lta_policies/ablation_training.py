@@ -117,13 +117,15 @@ def record_commit(study_dir: Path, args: argparse.Namespace) -> None:
 
 
 def ship(study_dir: Path, variants: list[str]) -> int:
+    from lta_policies.ablations import FLAGS   # its evaluation's command line; heavy, needed only here
+
     for variant in variants:
         run = study_run(study_dir / variant)
         code = subprocess.run([sys.executable, "-m", "lta_policies.ship", str(run),
                                "--name", STUDY_FILES[variant]]).returncode
         if code != 0:
             return code
-    flags = " ".join(f"--{v.replace('_', '-')} {DATA_DIR / STUDY_FILES[v]}.pt" for v in VARIANTS)
+    flags = " ".join(f"{FLAGS[v]} {DATA_DIR / STUDY_FILES[v]}.pt" for v in VARIANTS)
     print(f"[ablation_training] evaluate: python -m lta_policies.ablations {flags} --out docs/results", flush=True)
     return 0
 
