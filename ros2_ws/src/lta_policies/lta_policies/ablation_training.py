@@ -1,12 +1,12 @@
 """Train the paper's π_L ablation study at equal budget: π_L^bio, π_L^noβ and π_L^noSE.
 
     python -m lta_policies.ablation_training [--iterations 2000] [--seed 1] [--envs 256] [--steps 24]
-        [--threads N] [--precision bf16] [--study-dir runs/ablation_study] [--variants bio,no_beta,no_se]
+        [--threads N] [--precision fp32|bf16] [--study-dir runs/ablation_study] [--variants bio,no_beta,no_se]
         [--ship]
 
 One recipe for the three, the paper's: ``train locomotion --recipe flat`` (flat ground, Supplementary
 Table 4's commands, every reward and PPO setting at train's defaults), with the same robots, steps
-per iteration, iterations, seed, precision and threads. The variants train one after another
+per iteration, iterations and seed. The variants train one after another
 (one training at a time on a small machine), each in <study-dir>/<variant>/. Run the same command
 again after an interruption (Ctrl-C, a kill, a machine that went away): a finished variant is
 skipped, an interrupted one resumes from its newest checkpoint (``train --resume``) for the
@@ -32,14 +32,15 @@ from pathlib import Path
 
 from lta_policies import DATA_DIR
 from lta_policies.observation import VARIANTS
-from lta_policies.train import PRECISIONS, checkpoint_iterations, git_commit
+from lta_policies.train import PRECISIONS, bf16_is_fast, checkpoint_iterations, git_commit
 
 RECIPE = "flat"
 # The study's deployment files: the ablations under the issue's names; its bio apart from the
 # default π_L (pi_L_bio.pt), which trains on a terrain curriculum.
 STUDY_FILES = {"bio": "pi_L_bio_flat", "no_beta": "pi_L_no_beta", "no_se": "pi_L_no_se"}
-# The settings that make the budget and the numbers: one study keeps them (threads only change speed).
-BUDGET = ("iterations", "seed", "envs", "steps", "precision")
+# The settings that make the budget: one study keeps them. Threads change only speed, precision only
+# the rounding of the update (each run's provenance names its own), so a study may go on elsewhere.
+BUDGET = ("iterations", "seed", "envs", "steps")
 
 
 def study_run(variant_dir: Path) -> Path | None:
@@ -159,8 +160,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=24, help="control steps per robot per iteration (default: 24)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
                         help="MuJoCo and torch threads (default: all cores)")
-    parser.add_argument("--precision", choices=PRECISIONS, default="bf16",
-                        help="the PPO update's precision (default: bf16, the faster on CPUs; train --help)")
+    parser.add_argument("--precision", choices=PRECISIONS, default=None,
+                        help="the PPO update's precision (default: bf16 where the CPU has bfloat16 "
+                             "hardware, else fp32, the faster here; train --help)")
     parser.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations (default: 50)")
     parser.add_argument("--study-dir", type=Path, default=Path("runs/ablation_study"),
                         help="where the three runs go (default: runs/ablation_study)")
@@ -169,6 +171,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ship", action="store_true",
                         help="once all are trained, ship them into lta_policies/data (STUDY_FILES)")
     args = parser.parse_args(argv)
+    if args.precision is None:
+        args.precision = "bf16" if bf16_is_fast("cpu") else "fp32"
     variants = [v.strip() for v in args.variants.split(",") if v.strip()]
     if not variants or set(variants) - set(VARIANTS) or len(set(variants)) < len(variants):
         parser.error(f"--variants: each of {', '.join(VARIANTS)} at most once")

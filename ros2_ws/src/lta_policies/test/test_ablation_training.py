@@ -44,7 +44,7 @@ def test_the_variants_train_alike_and_a_rerun_skips_the_finished_and_resumes_the
 def test_a_study_goes_on_only_with_its_own_budget(tmp_path, capsys):
     study = tmp_path / "study"
     study.mkdir()
-    settings = {"iterations": 2000, "seed": 1, "envs": 256, "steps": 24, "precision": "bf16"}
+    settings = {"iterations": 2000, "seed": 1, "envs": 256, "steps": 24}
     (study / "study.json").write_text(json.dumps({"commit": "abc", "recipe": "flat", "settings": settings}))
     assert ablation_training.main([*TINY, "--study-dir", str(study)]) == 2
     err = capsys.readouterr().err
