@@ -20,6 +20,7 @@ import csv
 import json
 import math
 import sys
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -48,6 +49,11 @@ ORIENTATION = ("ω_B^err, the paper's \"base stability (magnitude of undesirable
 FALL_TERRAINS = ("h2", "h3")               # the issue's targets
 LOWER_BY = 0.10
 SAMPLES_TOLERANCE = 0.01                   # equal budget: total samples within 1 % of the largest
+
+
+def progress(protocol: str, variant: str, started: float) -> None:
+    """One line as each policy's protocol starts: the study takes tens of minutes on 2 cores."""
+    print(f"[ablations] {protocol}, π_L {LABELS[variant]} ({time.monotonic() - started:.0f} s in)", flush=True)
 
 
 def fmt(template: str, value) -> str:
@@ -309,8 +315,10 @@ def fig3a_section(actors: dict, out: Path, seed: int, threads: int, terrains, pa
                   trial_s: float) -> tuple[list[str], list[str], dict]:
     """Figure 3a for each policy (its CSV into ``out``): the targets' lines, the section, the figures."""
     indices = tuple(fig3a.TERRAINS.index(t) for t in terrains or fig3a.TERRAINS)
-    ours = {v: fig3a.summary(fig3a.run_protocol(actor, v, out, seed, threads, indices, grid, trial_s)[1])
-            for v, actor in actors.items()}
+    ours, started = {}, time.monotonic()
+    for v, actor in actors.items():
+        progress("Figure 3a", v, started)
+        ours[v] = fig3a.summary(fig3a.run_protocol(actor, v, out, seed, threads, indices, grid, trial_s)[1])
     authors = authors_fig3a(paper_data)
     checks = {"ours": targets(ours)}
     lines = ["## The issue's targets (Figure 3a, ours)", ""] + [t.line() for t in checks["ours"]]
@@ -327,8 +335,10 @@ def fig3a_section(actors: dict, out: Path, seed: int, threads: int, terrains, pa
 def fig3b_section(actors: dict, out: Path, seed: int, threads: int, terrains, seconds: float | None,
                   robots: int | None) -> tuple[list[str], dict]:
     """Figure 3b for each policy (its per-tick CSV into ``out``), one plot of the three: the section, the figures."""
-    recs = {v: fig3b.replays(actor, v, seed, threads, terrains or fig3b.TERRAINS, seconds, robots)
-            for v, actor in actors.items()}
+    recs, started = {}, time.monotonic()
+    for v, actor in actors.items():
+        progress("Figure 3b", v, started)
+        recs[v] = fig3b.replays(actor, v, seed, threads, terrains or fig3b.TERRAINS, seconds, robots)
     for v, by_terrain in recs.items():
         fig3b.write_csv(by_terrain, out / f"fig3b_{v}.csv")
     plot_fig3b(recs, out / "fig3b_ablations.png")
@@ -348,7 +358,10 @@ def fig3b_section(actors: dict, out: Path, seed: int, threads: int, terrains, se
 def fig3c_section(actors: dict, out: Path, seed: int, threads: int, paper_data: Path,
                   seconds: float) -> tuple[list[str], dict]:
     """Figure 3c for each policy, one plot beside the authors' run: the section, the figures."""
-    recs = {v: profiles.fig3c_replay(actor, v, seed, threads, seconds) for v, actor in actors.items()}
+    recs, started = {}, time.monotonic()
+    for v, actor in actors.items():
+        progress("Figure 3c", v, started)
+        recs[v] = profiles.fig3c_replay(actor, v, seed, threads, seconds)
     ours = {v: profiles.fig3c_figures(rec) for v, rec in recs.items()}
     runs = [profiles.fig3c_series(rec, f"ours, {LABELS[v]}") for v, rec in recs.items()]
     authors = profiles.authors_fig3c(paper_data)

@@ -158,7 +158,7 @@ def test_the_budget_compares_samples_seeds_and_commits(tmp_path):
     assert set(verdicts.values()) == {None} and "none (pi_L_no_beta.json missing)" in text
 
 
-def test_a_short_study_of_the_three_writes_its_tables_plots_and_records(tmp_path):
+def test_a_short_study_of_the_three_writes_its_tables_plots_and_records(tmp_path, capsys):
     bio = tmp_path / "pi_L_bio.pt"
     shutil.copy(SHIPPED_LOCOMOTION_POLICY, bio)
     shutil.copy(SHIPPED_LOCOMOTION_POLICY.with_suffix(".json"), bio.with_suffix(".json"))
@@ -169,6 +169,8 @@ def test_a_short_study_of_the_three_writes_its_tables_plots_and_records(tmp_path
     out = tmp_path / "ablations"
     result = ablations.run_study(paths, out, seed=0, threads=1, terrains=("flat",), fig3a_grid=((0.5,), (0.0,), 1),
                                  fig3a_trial_s=1.5, fig3b_seconds=1.5, fig3b_robots=2, fig3c_seconds=1.0)
+    started = [line.split(" (")[0] for line in capsys.readouterr().out.splitlines() if line.startswith("[ablations]")]
+    assert started == [f"[ablations] Figure 3{p}, π_L {ablations.LABELS[v]}" for p in "abc" for v in ablations.POLICIES]
     for name in ("ablations.md", "ablations.json", "fig3b_ablations.png", "fig3c_ablations.png",
                  *(f"fig3{p}_{v}.csv" for p in "ab" for v in ablations.POLICIES)):
         assert (out / name).is_file(), name
