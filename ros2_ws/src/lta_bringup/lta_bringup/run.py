@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 from lta_bringup.orchestrator import REFUSED, STOP_SIGNALS, NodeProcess, Orchestrator
 from lta_core import constants
 from lta_core.ros.node_runtime import display_problem
+from lta_estimator.estimator import ESTIMATOR, STATE_SOURCES, TRUTH
 from lta_sim.terrain import TERRAINS
 
 if TYPE_CHECKING:
@@ -153,6 +154,9 @@ def build_parser() -> argparse.ArgumentParser:
     stack.add_argument("--policy", type=Path, metavar="FILE",
                        help="π_L deployment weights, run as the variant (bio, no_beta, no_se) the file or its "
                             "records name (default: the shipped lta_policies/data/pi_L_bio.pt)")
+    stack.add_argument("--state-source", choices=STATE_SOURCES, default=ESTIMATOR,
+                       help="what π_L observes as s: the state estimator's (default, as on the robot, for "
+                            "every variant) or the simulator's truth (what the no_se ablation trained on)")
     sim = parser.add_argument_group("simulation")
     sim.add_argument("--terrain", choices=TERRAINS, default="flat", help="terrain to spawn on (default: flat)")
     sim.add_argument("--seed", type=seed, default=0, help="seed of terrain and initial state (default: 0)")
@@ -207,12 +211,11 @@ def node_parameters(name: str, args: argparse.Namespace, record: Path | None, na
             "wait_for_command_script": "script" in names,
             # Lockstep never runs ahead of the recording (docs/reliability.md).
             "wait_for_recorder": "recorder" in names,
-            # The no_se estimator answers from the ground truth: it must come with SensorState.
-            "truth_for_control": args.variant == "no_se",
+            # An estimator that answers from the ground truth needs it with SensorState.
+            "truth_for_control": args.state_source == TRUTH,
         }
     if name == "estimator":
-        # The no_se π_L was trained on simulator truth, not the estimate: the estimator passes truth on.
-        return {"control_rate": args.control_rate, **({"source": "truth"} if args.variant == "no_se" else {})}
+        return {"control_rate": args.control_rate, **({"source": TRUTH} if args.state_source == TRUTH else {})}
     if name == "bgs":
         return {"control_rate": args.control_rate, "wait_for_gait_command": "selector" in names,
                 **({"stance_feet": args.stance_feet} if args.stance_feet else {}),

@@ -1,6 +1,6 @@
 """`run sim --policy FILE` runs the file's π_L variant: the variant its records give reaches the
-π_L node, a no_se π_L gets simulator truth from the estimator node, and a bad record stops the
-run in one line before anything starts."""
+π_L node, every variant runs on the estimator unless `--state-source truth` asks for simulator
+truth, and a bad record stops the run in one line before anything starts."""
 
 from __future__ import annotations
 
@@ -23,14 +23,16 @@ def recorded(path, variant):
 
 def test_the_policy_s_variant_chooses_the_policy_and_estimator_parameters(tmp_path):
     parser, names = run.build_parser(), list(run.REGISTRY)
-    for variant, estimator in (("no_se", {"source": "truth"}), ("bio", {})):
-        args = parser.parse_args(["sim", "--policy", str(recorded(tmp_path / f"{variant}.pt", variant))])
+    for variant, source, estimator in (("no_se", [], {}), ("no_se", ["--state-source", "truth"], {"source": "truth"}),
+                                       ("bio", [], {})):
+        policy = recorded(tmp_path / f"{variant}.pt", variant)
+        args = parser.parse_args(["sim", "--policy", str(policy), *source])
         assert run.check_input_files(args, names, parser) == PolicyVariant(variant, "recorded in the file")
         args.variant = variant
         assert run.node_parameters("policy", args, None, names)["variant"] == variant
         assert run.node_parameters("estimator", args, None, names) == {"control_rate": 100.0, **estimator}
-        # The ground truth drives the no_se estimator: the bridge sends it with the sensors.
-        assert run.node_parameters("bridge", args, None, names)["truth_for_control"] == (variant == "no_se")
+        # The ground truth drives a truth-source estimator: the bridge sends it with the sensors.
+        assert run.node_parameters("bridge", args, None, names)["truth_for_control"] == bool(estimator)
     args = parser.parse_args(["sim"])        # the shipped π_L: the nodes' defaults (bio, the estimator)
     assert run.check_input_files(args, names, parser) is None
     args.variant = None
@@ -48,14 +50,16 @@ def test_run_says_the_variant_and_hands_it_to_the_nodes(tmp_path, monkeypatch, c
         def run(self, duration):
             return 0
 
-    def ros_args(policy):
-        assert run.main(["sim", "--no-record", "--processes", "per-node", "--policy", str(policy)]) == 0
+    def ros_args(policy, *more):
+        assert run.main(["sim", "--no-record", "--processes", "per-node", "--policy", str(policy), *more]) == 0
         return {process.name: json.loads(process.command[3])[0]["ros_args"] for process in started}
 
     monkeypatch.setattr(run, "Orchestrator", Started)
     nodes = ros_args(recorded(tmp_path / "no_se.pt", "no_se"))
     assert "[run] π_L variant no_se (recorded in the file)\n" in capsys.readouterr().out
-    assert "variant:=no_se" in nodes["policy"] and "source:=truth" in nodes["estimator"]
+    assert "variant:=no_se" in nodes["policy"] and not any(a.startswith("source:=") for a in nodes["estimator"])
+    nodes = ros_args(tmp_path / "no_se.pt", "--state-source", "truth")
+    assert "source:=truth" in nodes["estimator"]
     # No record at all: bio, assumed, with a warning; the estimator estimates.
     blob = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)
     torch.save({key: value for key, value in blob.items() if key != "variant"}, tmp_path / "plain.pt")
@@ -66,7 +70,7 @@ def test_run_says_the_variant_and_hands_it_to_the_nodes(tmp_path, monkeypatch, c
 
 def test_a_bad_variant_record_fails_in_one_line_before_anything_starts(tmp_path):
     for name, variant, needle in (("fast.pt", "fast", "recorded variant 'fast' is not a π_L variant"),
-                                  ("wrong.pt", "no_beta", "records variant 'no_beta' (53 inputs), but")):
+                                  ("wrong.pt", "no_beta", "records variant 'no_beta' (57 inputs), but")):
         result = subprocess.run([sys.executable, "-m", "lta_bringup.run", "sim", "--no-record",
                                  "--policy", str(recorded(tmp_path / name, variant))],
                                 capture_output=True, text=True, timeout=60)

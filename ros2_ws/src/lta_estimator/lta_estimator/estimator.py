@@ -90,6 +90,10 @@ class EstimatedState:
         return np.concatenate([part.reshape(len(self.valid), -1) for part in parts], axis=1)
 
 
+# Where s comes from: the estimator, or the simulator's truth (the no_se ablation's training).
+ESTIMATOR, TRUTH = STATE_SOURCES = ("estimator", "truth")
+
+
 def truth_state(sensor: SensorData, orientation: np.ndarray, omega_body: np.ndarray, v_body: np.ndarray,
                 base_height: np.ndarray, contact: np.ndarray) -> EstimatedState:
     """s from simulator truth for the ``no_se`` ablation (π_L without the estimator), in one place

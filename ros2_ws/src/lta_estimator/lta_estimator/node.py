@@ -21,7 +21,7 @@ from geometry_msgs.msg import Quaternion
 from lta_msgs.msg import GaitReference, RobotState, SensorState, SimGroundTruth
 from rclpy.node import Node
 
-from lta_estimator.estimator import EstimatedState, StateEstimator, truth_state
+from lta_estimator.estimator import ESTIMATOR, TRUTH, EstimatedState, StateEstimator, truth_state
 from lta_core import constants, topics
 from lta_core.ros import conversions
 from lta_core.inputs import Problem, RejectLog, stamp_problem
@@ -29,7 +29,6 @@ from lta_core.ros.node_runtime import NodeConfigError, reliable_qos, run_node
 from lta_core.ros.tick_node import TickInputs
 
 RELIABLE = reliable_qos()
-ESTIMATOR, TRUTH = "estimator", "truth"   # the ``source`` of s
 
 
 def robot_state_msg(state, stamp) -> RobotState:

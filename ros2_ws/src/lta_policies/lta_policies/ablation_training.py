@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -134,6 +135,12 @@ def ship(study_dir: Path, variants: list[str]) -> int:
 def train_all(trainer: Trainer, variants: list[str], args: argparse.Namespace) -> int:
     for variant in variants:
         run = study_run(args.study_dir / variant)
+        if run is not None and last_saved(run) is None:
+            # Stopped before its first checkpoint: nothing to resume, and a second run would make
+            # the study's folder ambiguous.
+            print(f"[ablation_training] {variant}: {run} has no checkpoint; removing it to start afresh", flush=True)
+            shutil.rmtree(run)
+            run = None
         if finished(run, args.iterations):
             print(f"[ablation_training] {variant}: done ({run}, iteration {last_saved(run)})", flush=True)
             continue

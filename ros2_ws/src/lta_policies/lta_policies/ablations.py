@@ -166,7 +166,7 @@ def flat_target(s: dict[str, dict]) -> Target:
         shares = []
         for other in ("no_beta", "no_se"):
             share = lower_share(values["bio"], values[other])
-            met &= share >= LOWER_BY
+            met &= share >= LOWER_BY - 1e-12      # exactly 10 % lower meets it, float rounding aside
             shares.append(f"{other} {values[other]:.3f} ({abs(share):.1%} {'lower' if share >= 0 else 'higher'})")
         parts.append(f"{label}: bio {values['bio']:.3f} vs " + ", ".join(shares))
     return Target(text, met, "; ".join(parts) + ".")
@@ -299,13 +299,14 @@ def budget(paths: dict[str, Path]) -> tuple[str, dict[str, bool | None]]:
     if len(facts) == len(paths):
         samples = [f["samples"] for f in facts.values()]
         verdicts["samples"] = max(samples) - min(samples) <= SAMPLES_TOLERANCE * max(samples)
-        verdicts["seeds"] = len({tuple(f["seeds"]) for f in facts.values()}) == 1
-        verdicts["commits"] = len({tuple(f["commits"]) for f in facts.values()}) == 1
+        # As sets: a resumed run has a stage per session, each with the run's seed and commit.
+        verdicts["seeds"] = len({frozenset(f["seeds"]) for f in facts.values()}) == 1
+        verdicts["commits"] = len({frozenset(f["commits"]) for f in facts.values()}) == 1
     words = {True: "agree", False: "differ", None: "cannot tell (a record is missing)"}
     lines = [f"- samples {words[verdicts['samples']]} (rule: the totals within {SAMPLES_TOLERANCE:.0%} of the "
              "largest)",
-             f"- seeds {words[verdicts['seeds']]} (rule: the same seed for each stage, in order)",
-             f"- commits {words[verdicts['commits']]} (rule: the same commit for each stage, in order; "
+             f"- seeds {words[verdicts['seeds']]} (rule: the same seeds, over all of each policy's stages)",
+             f"- commits {words[verdicts['commits']]} (rule: the same commits, over all of each policy's stages; "
              "\"-dirty\": modified files)"]
     return "\n".join(rows) + "\n\n" + "\n".join(lines) + "\n", verdicts
 

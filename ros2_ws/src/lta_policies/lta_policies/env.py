@@ -4,7 +4,7 @@ One step, per control tick, for N robots (Methods "Policy Training", "Locomotion
     q* = ACTION_SCALE a + NOMINAL_Q  ->  MujocoBackend.step (PD inside MuJoCo)
     sigma + Table 4 noise  ->  StateEstimator  ->  s            (``no_se``: simulator truth)
     v_cmd, Γ, s  ->  GaitScheduler  ->  β_L
-    o_L = [β_L, s, v_cmd] (69; ``no_beta``: [s, v_cmd], 53); r_L from lta_policies.rewards.
+    o_L = [β_L, s, v_cmd] (69; ``no_beta``: [c_ref, s, v_cmd], 57); r_L from lta_policies.rewards.
 The critic also sees privileged simulator truth (an asymmetric critic; the deployed actor's
 inputs are unchanged). Training is on flat ground only, as the paper trains π_L; evaluation can
 put the robots on any terrain.
@@ -22,7 +22,7 @@ import torch
 from tensordict import TensorDict
 
 from lta_bgs.scheduler import DEFAULT_STANCE_FEET, BGSParams, GaitOutput, GaitScheduler
-from lta_estimator.estimator import EstimatedState, StateEstimator, truth_state
+from lta_estimator.estimator import STATE_SOURCES, TRUTH, EstimatedState, StateEstimator, truth_state
 from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
 from lta_policies.commands import CommandConfig, RandomCommands, ScriptedCommands, Step
@@ -89,10 +89,17 @@ class LocomotionEnvConfig:
     # The scheduler's BGSParams.stance_feet: part of what π_L observes, so a policy is run with
     # the value it was trained with (its file's ``stance_feet``: ``ppo_config.load_actor``).
     stance_feet: str = DEFAULT_STANCE_FEET
+    # Where s comes from: "estimator" (the SE on the noisy sensors) or "truth" (the simulator's
+    # base state beside the same noisy joint sensors). None: the variant's training source, truth
+    # for no_se alone. The paper trains π_L^noSE on truth and runs it on the SE ("error build-up in
+    # the SE", Results), so evaluation asks for "estimator".
+    state_source: str | None = None
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
             raise ValueError(f"unknown variant '{self.variant}'; valid: {', '.join(VARIANTS)}")
+        if self.state_source not in (None, *STATE_SOURCES):
+            raise ValueError(f"state_source must be one of {STATE_SOURCES} or None, got {self.state_source!r}")
         if self.num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
         if self.rough_speed_limit is not None and not (self.rough_speed_limit > 0 and self.terrain == "curriculum"):
@@ -187,6 +194,8 @@ class LocomotionEnv:
         self.dt = self.backend.control_dt
         self.max_episode_length = int(round(cfg.episode_seconds / self.dt))
         self.estimator = StateEstimator(n, dt=self.dt)
+        source = cfg.state_source or (TRUTH if cfg.variant == "no_se" else None)
+        self.observes_truth = source == TRUTH
         self.scheduler = GaitScheduler(n, dt=self.dt, params=BGSParams(stance_feet=cfg.stance_feet))
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
         # Its own random stream: the other draws stay those of a run without it.
@@ -340,9 +349,10 @@ class LocomotionEnv:
             self.v_cmd[rough, 0] = np.clip(self.v_cmd[rough, 0], -limit, limit)
 
     def _estimate(self, active: np.ndarray | None = None) -> EstimatedState:
-        if self.cfg.variant == "no_se":
-            return truth_state_of(self.sensor, self.truth)
+        # Every variant senses its joints through Table 4's noise; only the base state differs.
         noisy = add_sensor_noise(self.sensor, self.rng, scale=self.cfg.randomization.sensor_noise_scale)
+        if self.observes_truth:
+            return truth_state_of(noisy, self.truth)
         state, _ = self.estimator.update(noisy, active=active)
         return state
 

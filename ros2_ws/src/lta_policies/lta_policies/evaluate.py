@@ -45,7 +45,7 @@ import torch
 from lta_bgs.gaits import NAMES, NUM_GAITS
 from lta_policies import fig3b
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
-from lta_policies.fig3a import TERRAINS as FIG3A_TERRAINS
+from lta_policies.fig3a import DEPLOYED_STATE, TERRAINS as FIG3A_TERRAINS
 from lta_policies.observation import VARIANTS
 from lta_policies.metrics import contact_error, velocity_error
 from lta_policies.policy_file import checkpoint_stance_feet
@@ -69,7 +69,7 @@ def evaluate(actor_path: Path, variant: str, robots_per_gait: int, seconds: floa
     n = robots_per_gait * NUM_GAITS
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed,
                                             episode_seconds=seconds + 1.0, stance_feet=actor.stance_feet,
-                                            held_gaits=tuple(range(NUM_GAITS))))
+                                            held_gaits=tuple(range(NUM_GAITS)), state_source=DEPLOYED_STATE))
     gait = np.arange(n) % NUM_GAITS
     sums = {k: np.zeros(n) for k in ("contact_match", "vel_err", "vx_err", "ticks", "falls",
                                      "est_v_sq", "est_z_sq", "est_tilt", "est_contact", "est_z_ticks")}

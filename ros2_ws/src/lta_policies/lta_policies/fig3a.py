@@ -2,13 +2,15 @@
 
 Commands v_x in {0, .25, .5, .75, 1} m/s x yaw rate in {-.8, -.4, 0, .4, .8} rad/s, on terrains
 h0..h3, 5 repeats each (500 trials); within a trial the commanded gait steps through the seven
-moving gaits every 1 s, each repeat starting from another gait. Sensor noise of Table 4 is on;
-the robot is nominal (no randomisation). A trial fails when the robot falls. Per trial the CSV
-has the columns of the authors' data_fig3_fig3a_pi_bio.csv: mean absolute error of each velocity
-component, cmd_err = x + y + yaw errors, cont_err in %, terr_freq (0..3), failed. The orientation
-error ω_B^err of the paper's text ("base stability (magnitude of undesirable base angular
-velocities)", ω_B = [ω_x, ω_y] the roll and pitch rates of r_stab) is not a column of its own:
-it is roll_vel_err + pitch_vel_err (``trial_orientation_err``), commanded 0, in both files.
+moving gaits every 1 s, each repeat starting from another gait. Sensor noise of Table 4 is on; the
+robot is nominal (no randomisation). Every variant runs on the state estimator, as on the robot:
+π_L^noSE too, which trained on simulator truth (``DEPLOYED_STATE``). A trial fails when the robot
+falls. Per trial the CSV has the columns of the authors' data_fig3_fig3a_pi_bio.csv: mean absolute
+error of each velocity component, cmd_err = x + y + yaw errors, cont_err in %, terr_freq (0..3),
+failed. The orientation error ω_B^err of the paper's text ("base stability (magnitude of
+undesirable base angular velocities)", ω_B = [ω_x, ω_y] the roll and pitch rates of r_stab) is not
+a column of its own: it is roll_vel_err + pitch_vel_err (``trial_orientation_err``), commanded 0,
+in both files.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import torch
 
 from lta_bgs.gaits import NAMES, STAND
 from lta_policies.commands import GaitCycleCommands
+from lta_estimator.estimator import ESTIMATOR
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig, RandomizationConfig
 from lta_policies.metrics import contact_error
 
@@ -39,6 +42,9 @@ COLUMNS = ("vel_cmd_x", "vel_cmd_y", "vel_cmd_yaw", "x_vel_err", "y_vel_err", "z
 # falls of 125, mean cmd_err of the trials that did not fail, mean cont_err [%], per terrain.
 PAPER = {"falls": (0, 0, 0, 0), "cmd_err": (0.140, 0.155, 0.168, 0.185), "cont_err": (8.9, 10.7, 12.8, 16.4)}
 NOMINAL = RandomizationConfig(friction_std=0.0, trunk_mass_std=0.0, gain_std=0.0, init_q_range=0.0)
+# Evaluation runs π_L as deployed: on the estimator's s, whatever it trained on (the paper's noSE
+# fails from "the accumulation of error within the SE", Results).
+DEPLOYED_STATE = ESTIMATOR
 
 
 def orientation_err(base_rate: np.ndarray) -> np.ndarray:
@@ -64,7 +70,8 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
     commands = GaitCycleCommands(v_cmd, MOVING_GAITS, GAIT_PERIOD_S, offsets)
     cfg = LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed + terrain_index,
                               episode_seconds=trial_s + 10.0, terrain=TERRAINS[terrain_index],
-                              randomization=NOMINAL, stance_feet=actor.stance_feet)
+                              randomization=NOMINAL, stance_feet=actor.stance_feet,
+                              state_source=DEPLOYED_STATE)
     env = LocomotionEnv(cfg, commands=commands)
     abs_err = np.zeros((n, 6))
     contact_mismatch = np.zeros(n)

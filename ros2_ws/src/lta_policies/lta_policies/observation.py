@@ -1,7 +1,9 @@
 """o_L, the locomotion policy's observation: one definition for the training env and the node.
 
-o_L = [β_L (16), s (50), v_cmd (3)] ∈ R^69 (Methods, "Locomotion Policy"); the ``no_beta``
-ablation drops β_L (53 values).
+o_L = [β_L (16), s (50), v_cmd (3)] ∈ R^69 (Methods, "Locomotion Policy"). The ``no_beta``
+ablation, the paper's "standard multi-gait locomotion policy with no pseudo procedural memory",
+keeps of β_L only the contact schedule c_ref, the gait clock a multi-gait policy needs to know
+which gait to step, and drops the foot position references (57 values; docs/design.md says why).
 """
 
 from __future__ import annotations
@@ -14,27 +16,27 @@ from lta_core import constants as C
 BETA_L_LAYOUT = (("c_ref", 4), ("p_x", 4), ("p_y", 4), ("p_z", 4))   # lta_bgs.scheduler.beta_l
 COMMAND_LAYOUT = (("v_cmd", 3),)
 BETA_L_DIM = sum(size for _, size in BETA_L_LAYOUT)
+NO_BETA_LAYOUT = BETA_L_LAYOUT[:1]                                    # c_ref alone
+NO_BETA_DIM = sum(size for _, size in NO_BETA_LAYOUT)
 COMMAND_DIM = sum(size for _, size in COMMAND_LAYOUT)
 # The paper's π_L and its two ablations: without β_L, and with simulator truth for s.
 VARIANTS = ("bio", "no_beta", "no_se")
 
 
 def observation_dim(variant: str) -> int:
-    return STATE_DIM + COMMAND_DIM + (0 if variant == "no_beta" else BETA_L_DIM)
+    return (NO_BETA_DIM if variant == "no_beta" else BETA_L_DIM) + STATE_DIM + COMMAND_DIM
 
 
 def locomotion_observation(beta_l: np.ndarray, state: np.ndarray, v_cmd: np.ndarray, variant: str) -> np.ndarray:
-    """(N, 16), (N, 50), (N, 3) -> (N, 69) (or (N, 53) for ``no_beta``)."""
-    parts = [state, v_cmd] if variant == "no_beta" else [beta_l, state, v_cmd]
-    return np.concatenate(parts, axis=1)
+    """(N, 16), (N, 50), (N, 3) -> (N, 69) (or (N, 57) for ``no_beta``: c_ref, s, v_cmd)."""
+    beta = beta_l[:, :NO_BETA_DIM] if variant == "no_beta" else beta_l
+    return np.concatenate([beta, state, v_cmd], axis=1)
 
 
 def observation_terms(variant: str) -> list[tuple[str, slice]]:
     """(name, columns) of each term of o_L, in order: "beta_L.p_z", "s.v_body", "v_cmd", ..."""
-    groups = [("s", STATE_LAYOUT), ("", COMMAND_LAYOUT)]
-    if variant != "no_beta":
-        groups.insert(0, ("beta_L", BETA_L_LAYOUT))
-    return layout_terms(groups)
+    beta = NO_BETA_LAYOUT if variant == "no_beta" else BETA_L_LAYOUT
+    return layout_terms([("beta_L", beta), ("s", STATE_LAYOUT), ("", COMMAND_LAYOUT)])
 
 
 def layout_terms(groups: list[tuple[str, tuple[tuple[str, int], ...]]]) -> list[tuple[str, slice]]:

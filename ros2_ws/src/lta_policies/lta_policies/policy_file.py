@@ -57,7 +57,7 @@ def policy_variant(path: Path) -> PolicyVariant:
     """The variant π_L ``path`` was trained as, from the first of: the file itself (``export_actor``'s
     ``variant``); its ship record ``<name>.json`` (its ``variant``, or, in records written before
     ship wrote one, the variant its evaluation ran); the run's ``config.json`` beside a run's
-    actor.pt (``env.variant``). With no record, the input size: 53 is no_beta's
+    actor.pt (``env.variant``). With no record, the input size: 57 is no_beta's
     alone; 69, bio's and no_se's, is taken as bio (``assumed``). ValueError in one line for a file or
     record that cannot be read, an unknown variant, or one that does not take the file's inputs."""
     if not path.is_file():

@@ -35,7 +35,7 @@ from lta_bgs.gaits import NAMES, STAND, TROT
 from lta_policies import DATA_DIR
 from lta_policies.commands import AUTO, Step, froude_gaits, load_script, step_at
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
-from lta_policies.fig3a import MOVING_GAITS, NOMINAL, TERRAINS
+from lta_policies.fig3a import DEPLOYED_STATE, MOVING_GAITS, NOMINAL, TERRAINS
 from lta_policies.metrics import TickMetrics, contact_error, torque_saturation
 from lta_core import constants as C
 
@@ -149,7 +149,8 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
     n = len(commands.modes)
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed,
                                             episode_seconds=seconds + 1.0, terrain=terrain,
-                                            randomization=NOMINAL, stance_feet=actor.stance_feet),
+                                            randomization=NOMINAL, stance_feet=actor.stance_feet,
+                                            state_source=DEPLOYED_STATE),
                         commands=commands)
     steps = int(round(seconds / env.dt))
     keys = ("v_cmd", "v_actual", "cot", "torque_saturation", "external_work", "contact_error", "gait",

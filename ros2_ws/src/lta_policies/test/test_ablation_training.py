@@ -41,6 +41,17 @@ def test_the_variants_train_alike_and_a_rerun_skips_the_finished_and_resumes_the
     assert (resumed["start_iteration"], resumed["end_iteration"], resumed["seed"]) == (0, 1, 1)
 
 
+def test_a_run_stopped_before_its_first_checkpoint_is_started_afresh(tmp_path, capsys):
+    study = tmp_path / "study"
+    empty = study / "no_se" / "locomotion_no_se_20260101_000000"
+    empty.mkdir(parents=True)
+    (empty / "config.json").write_text("{}")
+    assert ablation_training.main([*TINY, "--variants", "no_se", "--study-dir", str(study)]) == 0
+    assert f"{empty} has no checkpoint; removing it" in capsys.readouterr().out
+    run = ablation_training.study_run(study / "no_se")
+    assert run != empty and not empty.exists() and checkpoint_iterations(run) == [0, 1]
+
+
 def test_a_study_goes_on_only_with_its_own_budget(tmp_path, capsys):
     study = tmp_path / "study"
     study.mkdir()

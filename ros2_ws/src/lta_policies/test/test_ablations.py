@@ -25,7 +25,7 @@ def _sibling(name: str):
     return module
 
 
-no_beta_policy = _sibling("test_policy_file").no_beta_policy   # the shipped π_L cut to no_beta's 53 inputs
+no_beta_policy = _sibling("test_policy_file").no_beta_policy   # the shipped π_L cut to no_beta's 57 inputs
 HAVE_PAPER_DATA = all((PAPER_DATA / name).is_file() for name in ablations.AUTHORS_FIG3A.values())
 
 
@@ -83,6 +83,8 @@ def test_the_targets_are_not_met_when_bio_falls_as_often_or_is_not_ten_percent_b
     target = ablations.flat_target(study(**close))
     assert target.met is False and "no_se 9.900 (9.1% lower)" in target.detail
     assert target.line().startswith("- **not met**")
+    exactly = {**GOOD, "cont_err": {"bio": 9.0, "no_beta": 10.0, "no_se": 10.0}}      # 10 % lower, in floats
+    assert ablations.flat_target(study(**exactly)).met is True
     worse = {**GOOD, "cmd_err": {**GOOD["cmd_err"], "bio": 0.2}}
     assert "no_beta 0.172 (16.3% higher)" in ablations.flat_target(study(**worse)).detail
     flat_only = {v: {"flat": t["flat"]} for v, t in study(**GOOD).items()}
@@ -151,6 +153,8 @@ def test_the_budget_compares_samples_seeds_and_commits(tmp_path):
     text, verdicts = ablations.budget(paths)
     assert verdicts == {"samples": True, "seeds": True, "commits": True}
     assert "| noSE | pi_L_no_se.json | 50,400,000 | 2 | 1, 2 | aaa, bbb |" in text
+    record(paths["bio"], 50_000_000, [1, 1, 2], ["aaa", "aaa", "bbb"])    # resumed once: a stage more
+    assert ablations.budget(paths)[1] == {"samples": True, "seeds": True, "commits": True}
     record(paths["no_beta"], 40_000_000, [1, 3], ["aaa", "ccc"])
     assert ablations.budget(paths)[1] == {"samples": False, "seeds": False, "commits": False}
     paths["no_beta"].with_suffix(".json").unlink()

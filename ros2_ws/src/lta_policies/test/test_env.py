@@ -18,13 +18,34 @@ from lta_policies.ship import main as ship_main
 from lta_policies.train import main as train_main
 
 
-@pytest.mark.parametrize("variant, obs_dim", [("bio", 69), ("no_beta", 53), ("no_se", 69)])
+@pytest.mark.parametrize("variant, obs_dim", [("bio", 69), ("no_beta", 57), ("no_se", 69)])
 def test_observation_sizes_follow_the_paper(variant, obs_dim):
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=4, variant=variant, threads=1))
     obs, reward, done, extras = env.step(torch.zeros(4, 12))
     assert obs["policy"].shape == (4, obs_dim)
     assert torch.isfinite(obs["policy"]).all() and torch.isfinite(reward).all()
     assert reward.shape == done.shape == (4,)
+
+
+def test_no_se_trains_on_the_simulators_base_state_with_noisy_joints_and_is_evaluated_on_the_estimator():
+    def state(variant, source=None):
+        env = LocomotionEnv(LocomotionEnvConfig(num_envs=3, variant=variant, threads=1, seed=2, state_source=source))
+        for _ in range(5):
+            env.step(torch.zeros(3, 12))
+        return env, env.state
+
+    env, truth_fed = state("no_se")
+    np.testing.assert_array_equal(truth_fed.v_body, env.truth.base_linear_velocity_body)
+    np.testing.assert_array_equal(truth_fed.base_height, env.truth.base_height)
+    assert not np.array_equal(truth_fed.q, env.sensor.q)          # the joints through Table 4's noise
+    # Noise is drawn alike for every variant: bio's estimator read the same noisy joints.
+    np.testing.assert_array_equal(state("bio")[1].q, truth_fed.q)
+    env, estimated = state("no_se", "estimator")
+    assert not np.array_equal(estimated.v_body, env.truth.base_linear_velocity_body)
+    np.testing.assert_array_equal(estimated.v_body, state("bio")[1].v_body)
+    assert state("bio", "truth")[0].observes_truth and not state("no_se", "estimator")[0].observes_truth
+    with pytest.raises(ValueError, match="state_source must be one of"):
+        LocomotionEnvConfig(state_source="oracle")
 
 
 def test_episodes_time_out_and_reset():

@@ -40,7 +40,7 @@ def as_slices(terms):
 def test_dimensions_are_the_papers():
     assert observation_dim("bio") == 69
     assert observation_dim("no_se") == 69
-    assert observation_dim("no_beta") == 53
+    assert observation_dim("no_beta") == 57
 
 
 @pytest.mark.parametrize("variant", ["bio", "no_se"])
@@ -53,20 +53,21 @@ def test_observation_is_beta_then_state_then_command(variant):
     np.testing.assert_array_equal(obs[:, 66:], v_cmd)
 
 
-def test_the_no_beta_ablation_drops_beta():
+def test_the_no_beta_ablation_keeps_the_contact_schedule_and_drops_the_foot_references():
     beta, state, v_cmd = parts()
     obs = locomotion_observation(beta, state, v_cmd, "no_beta")
-    assert obs.shape == (3, 53)
-    np.testing.assert_array_equal(obs, np.concatenate([state, v_cmd], axis=1))
+    assert obs.shape == (3, 57)
+    np.testing.assert_array_equal(obs, np.concatenate([beta[:, :4], state, v_cmd], axis=1))
 
 
 def test_terms_name_every_column_in_order():
     assert S_NAMES == [name.split(".")[1] for name, _ in S_TERMS]
     assert observation_terms("bio") == as_slices(BETA_TERMS + S_TERMS + [("v_cmd", 3)])
     assert observation_terms("no_se") == observation_terms("bio")
-    assert observation_terms("no_beta") == as_slices(S_TERMS + [("v_cmd", 3)])
+    assert observation_terms("no_beta") == as_slices(BETA_TERMS[:1] + S_TERMS + [("v_cmd", 3)])
     assert observation_terms("bio")[-1] == ("v_cmd", slice(66, 69))
-    assert observation_terms("no_beta")[5] == ("s.base_height", slice(33, 34))
+    assert observation_terms("no_beta")[0] == ("beta_L.c_ref", slice(0, 4))
+    assert observation_terms("no_beta")[6] == ("s.base_height", slice(37, 38))
 
 
 def test_layout_terms_lays_groups_one_after_another():
@@ -88,8 +89,8 @@ def test_non_finite_terms_names_the_term_and_the_first_five_robots():
         "s.v_body (robots 2, 7)",
         "v_cmd (robots 0, 1, 2, 3, 4, ...)",
     ]
-    short = np.zeros((2, 53))
-    short[1, 33] = np.nan                              # s.base_height without beta_L
+    short = np.zeros((2, 57))
+    short[1, 37] = np.nan                              # s.base_height after c_ref alone
     assert non_finite_terms(short, "no_beta") == ["s.base_height (robots 1)"]
 
 

@@ -13,7 +13,7 @@ from lta_policies.policy_file import DEFAULT_VARIANT, load_policy
 
 
 def no_beta_policy(path):
-    """The shipped π_L cut to the no_beta ablation's 53 inputs: a valid file of another variant."""
+    """The shipped π_L cut to the no_beta ablation's 57 inputs: a valid file of another variant."""
     blob = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)
     keep = observation_dim("no_beta")
     state = dict(blob["state_dict"])
@@ -39,7 +39,7 @@ def test_the_shipped_policy_loads():
     (lambda p: (p.write_bytes(b"not a torch file"), p)[1], "is not a π_L deployment file"),
     (lambda p: (p.write_bytes(b""), p)[1], "is not a π_L deployment file (EOFError"),
     (lambda p: (torch.save({"format": "something else"}, p), p)[1], "is not a π_L deployment file"),
-    (no_beta_policy, "takes 53 inputs; variant 'bio' gives 69"),
+    (no_beta_policy, "takes 57 inputs; variant 'bio' gives 69"),
     (lambda p: p.with_name("missing.pt"), "no policy file"),
 ])
 def test_a_bad_policy_file_fails_in_one_line_naming_it(tmp_path, make, needle):
@@ -156,20 +156,20 @@ def test_the_variant_comes_from_the_file_then_its_record_then_its_run_then_its_i
     config.unlink()
     assert policy_variant(path) == PolicyVariant("bio", "assumed: no record says, and no_se takes 69 inputs too",
                                                  assumed=True)
-    assert policy_variant(no_beta_policy(path)) == PolicyVariant("no_beta", "no record; 53 inputs are no_beta's alone")
+    assert policy_variant(no_beta_policy(path)) == PolicyVariant("no_beta", "no record; 57 inputs are no_beta's alone")
 
 
 @pytest.mark.parametrize("make, needle", [
     (lambda p: exported(p, "fast"), "pi.pt: recorded variant 'fast' is not a π_L variant; valid: bio, no_beta, no_se"),
-    (lambda p: exported(p, "no_beta"), "pi.pt records variant 'no_beta' (53 inputs), but"),
+    (lambda p: exported(p, "no_beta"), "pi.pt records variant 'no_beta' (57 inputs), but"),
     (lambda p: (p.with_suffix(".json").write_text('{"variant": "uni", "policy": "gait"}'), exported(p))[1],
      "pi.json: recorded variant 'uni' is not a π_L variant"),
     (lambda p: (p.with_suffix(".json").write_text('{"variant": "no_beta"}'), exported(p))[1],
-     "pi.json records variant 'no_beta' (53 inputs), but"),
+     "pi.json records variant 'no_beta' (57 inputs), but"),
     (lambda p: (p.with_suffix(".json").write_text("{broken"), exported(p))[1], "pi.json is not a training record (JSONDecodeError"),
     (lambda p: (p.with_suffix(".json").write_text("[]"), exported(p))[1], "pi.json is not a training record (a JSON list"),
     (lambda p: (p.with_name("config.json").write_text('{"env": {"variant": "no_beta"}}'), exported(p))[1],
-     "config.json records variant 'no_beta' (53 inputs), but"),
+     "config.json records variant 'no_beta' (57 inputs), but"),
     (truncated_policy, "is not a π_L deployment file (RuntimeError"),
     (lambda p: (torch.save({"format": "something else"}, p), p)[1], "is not a π_L deployment file (ValueError"),
     (lambda p: p.with_name("missing.pt"), "no policy file"),
