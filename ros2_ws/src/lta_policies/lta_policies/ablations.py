@@ -3,8 +3,9 @@
     python -m lta_policies.ablations --bio FILE --no-beta FILE --no-se FILE [--out DIR] [--seed 123]
         [--threads N] [--protocols fig3a,fig3b,fig3c] [--terrains flat,h1,h2,h3] [--paper-data DIR]
 
-Each file's variant (``policy_variant``) must be its flag's. Per policy: Figure 3a on the terrains
-(lta_policies.fig3a, its CSV per policy), Figure 3b (lta_policies.fig3b, its per-tick CSV per
+Each file's variant (``policy_variant``) must be its flag's. Every policy runs on the state
+estimator, as deployed (π_L^noSE trained on simulator truth; Figure 3a also runs it on truth, apart).
+Per policy: Figure 3a on the terrains (lta_policies.fig3a, its CSV per policy), Figure 3b (lta_policies.fig3b, its per-tick CSV per
 policy) and Figure 3c (lta_policies.profiles). Into --out (default runs/eval/ablations) it writes
 ablations.md: one Figure 3a table of the three beside the authors' three files (their means
 computed from the files), a Figure 3b table and one plot of the three overlaid, a Figure 3c table
@@ -27,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from lta_bgs.gaits import NAMES
+from lta_estimator.estimator import TRUTH
 from lta_core import constants as C
 from lta_policies import fig3a, fig3b, profiles
 from lta_policies.observation import VARIANTS, observation_dim
@@ -330,7 +332,29 @@ def fig3a_section(actors: dict, out: Path, seed: int, threads: int, terrains, pa
                fig3a_table(ours, authors)]
     figures = {"ours": ours, "authors": authors,
                "targets": {source: [asdict(t) for t in found] for source, found in checks.items()}}
+    if "no_se" in actors:
+        # Every policy above runs on the estimator, as deployed; noSE once more on the simulator
+        # truth it trained on tells how much of its gap the estimator makes.
+        progress("Figure 3a on simulator truth", "no_se", started)
+        rows = fig3a.run_protocol(actors["no_se"], "no_se", out, seed, threads, indices, grid, trial_s,
+                                  state_source=TRUTH, name="no_se_truth")[1]
+        figures["no_se_on_truth"] = on_truth = fig3a.summary(rows)
+        section += ["", no_se_truth_table(ours["no_se"], on_truth)]
     return lines, section, figures
+
+
+def no_se_truth_table(on_estimator: dict[str, dict], on_truth: dict[str, dict]) -> str:
+    """noSE on the estimator (as deployed, the columns above) beside noSE on simulator truth."""
+    lines = ["π_L^noSE run on the state estimator (as every policy above) and on the simulator truth it "
+             "trained on (fig3a_no_se_truth.csv):", "",
+             "| terrain | " + " | ".join(f"{label} on {src}" for _, label, _ in FIG3A_METRICS
+                                        for src in ("estimator", "truth")) + " |",
+             "|---|" + "---|" * 2 * len(FIG3A_METRICS)]
+    for terrain, truth in on_truth.items():
+        cells = [fmt(template, table[key]) for key, _, template in FIG3A_METRICS
+                 for table in (on_estimator[terrain], truth)]
+        lines.append(f"| {terrain} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def fig3b_section(actors: dict, out: Path, seed: int, threads: int, terrains, seconds: float | None,

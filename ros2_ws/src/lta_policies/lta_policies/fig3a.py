@@ -59,9 +59,11 @@ def trial_orientation_err(row: dict) -> float:
 
 
 def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int,
-                grid=(VX, YAW, REPEATS), trial_s: float = TRIAL_S) -> tuple[list[dict], dict]:
+                grid=(VX, YAW, REPEATS), trial_s: float = TRIAL_S,
+                state_source: str = DEPLOYED_STATE) -> tuple[list[dict], dict]:
     """All trials of one terrain at once; returns the CSV rows and per-gait sums. ``trial_s``:
-    the length of a trial, warm-up included (shorter in tests)."""
+    the length of a trial, warm-up included (shorter in tests); ``state_source``: what π_L observes
+    as s (``LocomotionEnvConfig.state_source``)."""
     vxs, yaws, repeats = grid
     trials = list(itertools.product(vxs, yaws, range(repeats)))
     n = len(trials)
@@ -71,7 +73,7 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
     cfg = LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed + terrain_index,
                               episode_seconds=trial_s + 10.0, terrain=TERRAINS[terrain_index],
                               randomization=NOMINAL, stance_feet=actor.stance_feet,
-                              state_source=DEPLOYED_STATE)
+                              state_source=state_source)
     env = LocomotionEnv(cfg, commands=commands)
     abs_err = np.zeros((n, 6))
     contact_mismatch = np.zeros(n)
@@ -115,21 +117,23 @@ def run_terrain(actor, variant: str, terrain_index: int, seed: int, threads: int
 
 def run_protocol(actor, variant: str, out_dir: Path, seed: int = 0, threads: int = 2,
                  terrains: tuple[int, ...] = (0, 1, 2, 3), grid=(VX, YAW, REPEATS),
-                 trial_s: float = TRIAL_S) -> tuple[str, list[dict]]:
-    """Run the study, write fig3a_<variant>.csv and .md into ``out_dir``; returns the markdown and the rows."""
+                 trial_s: float = TRIAL_S, state_source: str = DEPLOYED_STATE,
+                 name: str | None = None) -> tuple[str, list[dict]]:
+    """Run the study, write fig3a_<name>.csv and .md into ``out_dir`` (name: the variant's by
+    default); returns the markdown and the rows."""
     out_dir.mkdir(parents=True, exist_ok=True)
     rows, gait_tables = [], {}
     for k in terrains:
-        terrain_rows, gait_tables[k] = run_terrain(actor, variant, k, seed, threads, grid, trial_s)
+        terrain_rows, gait_tables[k] = run_terrain(actor, variant, k, seed, threads, grid, trial_s, state_source)
         rows += terrain_rows
         print(f"[fig3a] {TERRAINS[k]}: {sum(r['failed'] for r in terrain_rows)} of {len(terrain_rows)} failed",
               flush=True)
-    with open(out_dir / f"fig3a_{variant}.csv", "w", newline="") as f:
+    with open(out_dir / f"fig3a_{name or variant}.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
     markdown = format_tables(rows, gait_tables, variant)
-    (out_dir / f"fig3a_{variant}.md").write_text(markdown)
+    (out_dir / f"fig3a_{name or variant}.md").write_text(markdown)
     return markdown, rows
 
 

@@ -174,9 +174,11 @@ def test_a_short_study_of_the_three_writes_its_tables_plots_and_records(tmp_path
     result = ablations.run_study(paths, out, seed=0, threads=1, terrains=("flat",), fig3a_grid=((0.5,), (0.0,), 1),
                                  fig3a_trial_s=1.5, fig3b_seconds=1.5, fig3b_robots=2, fig3c_seconds=1.0)
     started = [line.split(" (")[0] for line in capsys.readouterr().out.splitlines() if line.startswith("[ablations]")]
-    assert started == [f"[ablations] Figure 3{p}, π_L {ablations.LABELS[v]}" for p in "abc" for v in ablations.POLICIES]
+    steps = [f"Figure 3{p}, π_L {ablations.LABELS[v]}" for p in "abc" for v in ablations.POLICIES]
+    steps.insert(3, "Figure 3a on simulator truth, π_L noSE")
+    assert started == [f"[ablations] {step}" for step in steps]
     for name in ("ablations.md", "ablations.json", "fig3b_ablations.png", "fig3c_ablations.png",
-                 *(f"fig3{p}_{v}.csv" for p in "ab" for v in ablations.POLICIES)):
+                 *(f"fig3{p}_{v}.csv" for p in "ab" for v in ablations.POLICIES), "fig3a_no_se_truth.csv"):
         assert (out / name).is_file(), name
     assert (out / "fig3b_ablations.png").stat().st_size > 10_000
     rows = ablations.read_fig3a_csv(out / "fig3a_no_se.csv")
@@ -195,6 +197,9 @@ def test_a_short_study_of_the_three_writes_its_tables_plots_and_records(tmp_path
     falls = result["fig3a"]["ours"]["no_beta"]["flat"]["falls"]
     assert ("- **not evaluated**: bio's flat" in md) == (falls == 1)   # no trial of the cut file left
     assert "![Figure 3b](fig3b_ablations.png)" in md and "| flat | falls | 0 of 2 |" in md
+    on_truth = result["fig3a"]["no_se_on_truth"]["flat"]
+    assert on_truth["trials"] == 1 and math.isfinite(on_truth["cmd_err"])
+    assert "| terrain | falls on estimator | falls on truth | cmd_err on estimator |" in md
     assert "| noβ | none (pi_L_no_beta.json missing) |" in md and "- seeds cannot tell" in md
     assert result["policies"]["no_se"]["variant_source"] == "recorded in the file"
     if HAVE_PAPER_DATA:
