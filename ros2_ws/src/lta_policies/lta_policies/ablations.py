@@ -4,9 +4,9 @@
         [--threads N] [--protocols fig3a,fig3b,fig3c] [--terrains flat,h1,h2,h3] [--paper-data DIR]
 
 Each file's variant (``policy_variant``) must be its flag's. Every policy runs on the state
-estimator, as deployed (π_L^noSE trained on simulator truth; Figure 3a also runs it on truth, apart).
-Per policy: Figure 3a on the terrains (lta_policies.fig3a, its CSV per policy), Figure 3b (lta_policies.fig3b, its per-tick CSV per
-policy) and Figure 3c (lta_policies.profiles). Into --out (default runs/eval/ablations) it writes
+estimator, as deployed (π_L^noSE trained on simulator truth; Figure 3a also runs it on truth,
+apart). Per policy: Figure 3a on the terrains (lta_policies.fig3a, its CSV per policy), Figure 3b
+(lta_policies.fig3b, its per-tick CSV per policy) and Figure 3c (lta_policies.profiles). Into --out (default runs/eval/ablations) it writes
 ablations.md: one Figure 3a table of the three beside the authors' three files (their means
 computed from the files), a Figure 3b table and one plot of the three overlaid, a Figure 3c table
 and one plot beside the authors' π_L^bio run, the issue's targets checked on the numbers, and
@@ -53,9 +53,14 @@ LOWER_BY = 0.10
 SAMPLES_TOLERANCE = 0.01                   # equal budget: total samples within 1 % of the largest
 
 
-def progress(protocol: str, variant: str, started: float) -> None:
-    """One line as each policy's protocol starts: the study takes tens of minutes on 2 cores."""
-    print(f"[ablations] {protocol}, π_L {LABELS[variant]} ({time.monotonic() - started:.0f} s in)", flush=True)
+def per_policy(protocol: str, actors: dict, run) -> dict:
+    """{variant: run(variant, actor)} for each policy, with a line as each starts: the study takes
+    tens of minutes on 2 cores."""
+    results, started = {}, time.monotonic()
+    for v, actor in actors.items():
+        print(f"[ablations] {protocol}, π_L {LABELS[v]} ({time.monotonic() - started:.0f} s in)", flush=True)
+        results[v] = run(v, actor)
+    return results
 
 
 def fmt(template: str, value) -> str:
@@ -318,10 +323,12 @@ def fig3a_section(actors: dict, out: Path, seed: int, threads: int, terrains, pa
                   trial_s: float) -> tuple[list[str], list[str], dict]:
     """Figure 3a for each policy (its CSV into ``out``): the targets' lines, the section, the figures."""
     indices = tuple(fig3a.TERRAINS.index(t) for t in terrains or fig3a.TERRAINS)
-    ours, started = {}, time.monotonic()
-    for v, actor in actors.items():
-        progress("Figure 3a", v, started)
-        ours[v] = fig3a.summary(fig3a.run_protocol(actor, v, out, seed, threads, indices, grid, trial_s)[1])
+
+    def summary(variant: str, actor, **options) -> dict:
+        return fig3a.summary(fig3a.run_protocol(actor, variant, out, seed, threads, indices, grid, trial_s,
+                                                **options)[1])
+
+    ours = per_policy("Figure 3a", actors, summary)
     authors = authors_fig3a(paper_data)
     checks = {"ours": targets(ours)}
     lines = ["## The issue's targets (Figure 3a, ours)", ""] + [t.line() for t in checks["ours"]]
@@ -335,10 +342,9 @@ def fig3a_section(actors: dict, out: Path, seed: int, threads: int, terrains, pa
     if "no_se" in actors:
         # Every policy above runs on the estimator, as deployed; noSE once more on the simulator
         # truth it trained on tells how much of its gap the estimator makes.
-        progress("Figure 3a on simulator truth", "no_se", started)
-        rows = fig3a.run_protocol(actors["no_se"], "no_se", out, seed, threads, indices, grid, trial_s,
-                                  state_source=TRUTH, name="no_se_truth")[1]
-        figures["no_se_on_truth"] = on_truth = fig3a.summary(rows)
+        on_truth = per_policy("Figure 3a on simulator truth", {"no_se": actors["no_se"]},
+                              lambda v, actor: summary(v, actor, state_source=TRUTH, name="no_se_truth"))["no_se"]
+        figures["no_se_on_truth"] = on_truth
         section += ["", no_se_truth_table(ours["no_se"], on_truth)]
     return lines, section, figures
 
@@ -360,10 +366,8 @@ def no_se_truth_table(on_estimator: dict[str, dict], on_truth: dict[str, dict]) 
 def fig3b_section(actors: dict, out: Path, seed: int, threads: int, terrains, seconds: float | None,
                   robots: int | None) -> tuple[list[str], dict]:
     """Figure 3b for each policy (its per-tick CSV into ``out``), one plot of the three: the section, the figures."""
-    recs, started = {}, time.monotonic()
-    for v, actor in actors.items():
-        progress("Figure 3b", v, started)
-        recs[v] = fig3b.replays(actor, v, seed, threads, terrains or fig3b.TERRAINS, seconds, robots)
+    recs = per_policy("Figure 3b", actors, lambda v, actor: fig3b.replays(
+        actor, v, seed, threads, terrains or fig3b.TERRAINS, seconds, robots))
     for v, by_terrain in recs.items():
         fig3b.write_csv(by_terrain, out / f"fig3b_{v}.csv")
     plot_fig3b(recs, out / "fig3b_ablations.png")
@@ -383,10 +387,7 @@ def fig3b_section(actors: dict, out: Path, seed: int, threads: int, terrains, se
 def fig3c_section(actors: dict, out: Path, seed: int, threads: int, paper_data: Path,
                   seconds: float) -> tuple[list[str], dict]:
     """Figure 3c for each policy, one plot beside the authors' run: the section, the figures."""
-    recs, started = {}, time.monotonic()
-    for v, actor in actors.items():
-        progress("Figure 3c", v, started)
-        recs[v] = profiles.fig3c_replay(actor, v, seed, threads, seconds)
+    recs = per_policy("Figure 3c", actors, lambda v, actor: profiles.fig3c_replay(actor, v, seed, threads, seconds))
     ours = {v: profiles.fig3c_figures(rec) for v, rec in recs.items()}
     runs = [profiles.fig3c_series(rec, f"ours, {LABELS[v]}") for v, rec in recs.items()]
     authors = profiles.authors_fig3c(paper_data)
