@@ -149,6 +149,21 @@ def restore_curricula(env, infos: dict | None, checkpoint: Path) -> None:
         print(f"[train] curricula restored: {', '.join(restored)}", flush=True)
 
 
+def check_command_reach(reach: float | None, commands: CommandConfig, resume: bool,
+                        parser: argparse.ArgumentParser) -> None:
+    """--command-reach starts a new run's command curriculum: a usage error where the recipe has no
+    such curriculum, on --resume (the run goes on at its checkpoint's reach) or outside (0, 1]."""
+    if reach is None:
+        return
+    if resume:
+        parser.error("--command-reach starts a new run's command curriculum; a resumed run goes on at "
+                     "its checkpoint's reach")
+    if commands.vx_max_by_gait is None or commands.initial_reach >= 1.0:
+        parser.error("--command-reach needs a recipe with a command curriculum (robust)")
+    if not (math.isfinite(reach) and 0.0 < reach <= 1.0):
+        parser.error(f"--command-reach must lie in (0, 1], got {reach:g}")
+
+
 def bf16_is_fast(device: str) -> bool:
     """Whether bfloat16 matrix products have hardware support on ``device``."""
     if device.startswith("cuda"):
@@ -217,6 +232,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the share of moving commands with v_x from the top quarter of the gait's range, "
                              "so that top speeds are trained more often than uniform draws do (default: the recipe's, "
                              f"{CommandConfig().fast_share})")
+    parser.add_argument("--command-reach", type=float, metavar="R",
+                        help="start the command curriculum at reach R of the per-gait ranges (1: the whole "
+                             "range) instead of the recipe's; for a fine-tuning from deployment weights, which "
+                             "keep no curriculum state, of a policy that already tracks the whole range "
+                             "(default: the recipe's, or a resumed checkpoint's own)")
     parser.add_argument("--gait-weight", action="append", default=[], metavar="GAIT=W",
                         help="draw GAIT W times as often as a gait not named (repeatable, e.g. --gait-weight "
                              "pronk=2), so that a gait that falls more gets more of the samples (default: every "
@@ -403,6 +423,7 @@ def main(argv: list[str] | None = None) -> int:
     args.recipe = args.recipe or DEFAULT_RECIPE
     args.seed = 0 if args.seed is None else args.seed
     commands = command_overrides(RECIPES[args.recipe][1], args, parser)
+    check_command_reach(args.command_reach, commands, bool(args.resume), parser)
     for flag, value in (("--flat-share", args.flat_share), ("--rough-speed-limit", args.rough_speed_limit)):
         if value and RECIPES[args.recipe][0] != "curriculum":   # before the run's directory exists
             parser.error(f"{flag} needs a terrain curriculum; the {args.recipe!r} recipe trains on "
@@ -443,6 +464,8 @@ def main(argv: list[str] | None = None) -> int:
                 group["lr"] = args.learning_rate
             runner.alg.learning_rate = args.learning_rate
         start_iteration = runner.current_learning_iteration
+    if args.command_reach is not None:   # after a checkpoint's own reach, which it replaces
+        env.commands.reach = args.command_reach
     samples_per_iteration = args.envs * args.steps * world
     if lead:
         (run_dir / "config.json").write_text(json.dumps({"env": asdict(env_cfg), "runner": runner.cfg,
@@ -464,7 +487,7 @@ def main(argv: list[str] | None = None) -> int:
         "flat_share": args.flat_share, "rough_speed_limit": args.rough_speed_limit,
         "zero_speed_share": commands.zero_speed_share,
         "fast_share": commands.fast_share, "backward_fraction": commands.backward_fraction,
-        "gait_weights": commands.gait_weights,
+        "gait_weights": commands.gait_weights, "start_command_reach": env.command_reach,
         "swing_height_scale": args.swing_height_scale,
         "swing_height_floor": args.swing_height_floor, "stance_feet": env_cfg.stance_feet,
         "started_at": round(started, 1),

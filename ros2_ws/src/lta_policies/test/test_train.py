@@ -83,6 +83,24 @@ def test_command_shares_reach_the_commands_and_the_provenance(tmp_path, capsys):
     assert not (tmp_path / "refused").exists()   # refused before the run's directory was made
 
 
+def test_command_reach_starts_a_new_runs_curriculum_and_is_refused_where_it_cannot(tmp_path, capsys):
+    assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--command-reach", "0.9",
+                       "--runs-dir", str(tmp_path / "runs")]) == 0
+    (run,) = (tmp_path / "runs").iterdir()
+    session = json.loads((run / "provenance.json").read_text())["sessions"][0]
+    assert session["start_command_reach"] == 0.9   # the recipe's own is 0.6
+    assert session["command_reach"] >= 0.9
+    for args, message in ((["--recipe", "robust", "--command-reach", "0"], "--command-reach must lie in (0, 1]"),
+                          (["--recipe", "robust", "--command-reach", "1.2"], "--command-reach must lie in (0, 1]"),
+                          (["--recipe", "flat", "--command-reach", "1"], "--command-reach needs a recipe with"),
+                          (["--resume", str(run), "--command-reach", "1"], "a resumed run goes on at")):
+        with pytest.raises(SystemExit):
+            train_main([*SMALL, "--iterations", "1", *args, "--runs-dir", str(tmp_path / "refused")])
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "refused").exists()
+    assert len(list((tmp_path / "runs").iterdir())) == 1
+
+
 def test_gait_weights_reach_the_commands_and_the_provenance(tmp_path, capsys):
     assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--gait-weight", "pronk=2",
                        "--gait-weight", "Bound=1.5", "--runs-dir", str(tmp_path)]) == 0
