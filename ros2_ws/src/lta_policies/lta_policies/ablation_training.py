@@ -1,8 +1,8 @@
 """Train the paper's π_L ablation study at equal budget: π_L^bio, π_L^noβ and π_L^noSE.
 
-    python -m lta_policies.ablation_training [--iterations 2000] [--seed 1] [--envs 256] [--steps 24]
-        [--threads N] [--precision fp32|bf16] [--study-dir runs/ablation_study] [--variants bio,no_beta,no_se]
-        [--ship]
+    python -m lta_policies.ablation_training [--iterations 2000] [--learning-rate-steps IT:LR,...] [--seed 1]
+        [--envs 256] [--steps 24] [--threads N] [--precision fp32|bf16] [--study-dir runs/ablation_study]
+        [--variants bio,no_beta,no_se] [--ship]
 
 One recipe for the three, the paper's: ``train locomotion --recipe flat`` (flat ground, Supplementary
 Table 4's commands, every reward and PPO setting at train's defaults), with the same robots, steps
@@ -15,6 +15,12 @@ saves) and starts no other.
 
 Equal budget also means the same code: the study records the commit it started at in
 <study-dir>/study.json and warns when it goes on at another one (each run's provenance names its own).
+
+A finished study can be extended alike for the three: a larger --iterations, with
+--learning-rate-steps for the new iterations (e.g. ``--iterations 8000 --learning-rate-steps
+4000:2e-4,6000:1e-4``: Table 3's 5e-4 up to iteration 3999, then 2e-4, then 1e-4). The study must
+first be finished at its recorded iterations, so that each stage of it runs at one commit for all
+three; study.json records each extension with its commit.
 With ``--ship`` the finished study is shipped into lta_policies/data as ``STUDY_FILES`` names it
 (``lta_policies.ship``; the flat-only π_L^bio is its own file, apart from the default π_L), and the
 evaluation command (``lta_policies.ablations``) is printed.
@@ -24,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shutil
 import signal
@@ -33,15 +40,50 @@ from pathlib import Path
 
 from lta_policies import DATA_DIR
 from lta_policies.observation import VARIANTS
+from lta_policies.ppo_config import LEARNING_RATE
 from lta_policies.train import PRECISIONS, bf16_is_fast, checkpoint_iterations, git_commit
 
 RECIPE = "flat"
 # The study's deployment files: the ablations under the issue's names; its bio apart from the
 # default π_L (pi_L_bio.pt), which trains on a terrain curriculum.
 STUDY_FILES = {"bio": "pi_L_bio_flat", "no_beta": "pi_L_no_beta", "no_se": "pi_L_no_se"}
-# The settings that make the budget: one study keeps them. Threads change only speed, precision only
-# the rounding of the update (each run's provenance names its own), so a study may go on elsewhere.
-BUDGET = ("iterations", "seed", "envs", "steps")
+# The settings that make the budget: one study keeps them (an extension adds iterations and their
+# learning rates). Threads change only speed, precision only the rounding of the update (each run's
+# provenance names its own), so a study may go on elsewhere.
+BUDGET = ("iterations", "seed", "envs", "steps", "learning_rate_steps")
+
+
+def parse_learning_rate_steps(text: str, iterations: int) -> list[list]:
+    """``"4000:2e-4,6000:1e-4"`` -> ``[[4000, 2e-4], [6000, 1e-4]]``: from iteration 4000 on, Adam's
+    learning rate is 2e-4, from 6000 on 1e-4 (before the first step: Table 3's). ValueError on a bad step."""
+    steps: list[list] = []
+    for item in (t.strip() for t in text.split(",")):
+        if not item:
+            continue
+        at, sep, rate = item.partition(":")
+        try:
+            at_iteration, value = int(at), float(rate)
+        except ValueError:
+            raise ValueError(f"{item!r}: expected ITERATION:RATE, e.g. 4000:2e-4") from None
+        if not sep or not 0 < at_iteration < iterations:
+            raise ValueError(f"{item!r}: the iteration must lie between 0 and --iterations ({iterations})")
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{item!r}: the learning rate must be a finite number > 0")
+        if steps and at_iteration <= steps[-1][0]:
+            raise ValueError(f"{item!r}: the steps must come in increasing order of iteration")
+        steps.append([at_iteration, value])
+    return steps
+
+
+def phase(next_iteration: int, iterations: int, steps: list[list]) -> tuple[int, float]:
+    """The learning rate at ``next_iteration`` and the iteration where it next changes (or the study ends)."""
+    rate, end = LEARNING_RATE, iterations
+    for at_iteration, value in steps:
+        if at_iteration > next_iteration:
+            end = at_iteration
+            break
+        rate = value
+    return end, rate
 
 
 def study_run(variant_dir: Path) -> Path | None:
@@ -66,18 +108,27 @@ def finished(run: Path | None, iterations: int) -> bool:
     return last is not None and last >= iterations - 1
 
 
+def next_iteration(run: Path | None) -> int:
+    """The first iteration a run has not yet saved."""
+    last = last_saved(run)
+    return 0 if last is None else last + 1
+
+
 def train_command(variant: str, args: argparse.Namespace, run: Path | None) -> list[str]:
-    """The ``train`` command that brings ``variant`` to ``args.iterations``: a fresh run, or the
-    resumption of ``run`` for the iterations it lacks (a resumed run goes on at the iteration of its
-    newest checkpoint, which it runs again). The recipe and settings are the study's."""
+    """The ``train`` command that brings ``variant`` to the end of its current phase (the next
+    learning-rate step, or ``args.iterations``) at that phase's learning rate: a fresh run, or the
+    resumption of ``run`` (a resumed run goes on at the iteration of its newest checkpoint, which it
+    runs again). The recipe and settings are the study's."""
+    end, rate = phase(next_iteration(run), args.iterations, args.learning_rate_steps)
     common = ["--envs", str(args.envs), "--steps", str(args.steps), "--threads", str(args.threads),
-              "--precision", args.precision, "--save-interval", str(args.save_interval)]
+              "--precision", args.precision, "--save-interval", str(args.save_interval),
+              "--learning-rate", f"{rate:g}"]
     base = [sys.executable, "-m", "lta_policies.train", "locomotion"]
     last = last_saved(run)
     if last is None:
         return [*base, "--variant", variant, "--recipe", RECIPE, "--seed", str(args.seed),
-                "--iterations", str(args.iterations), "--runs-dir", str(args.study_dir / variant), *common]
-    return [*base, "--variant", variant, "--resume", str(run), "--iterations", str(args.iterations - last), *common]
+                "--iterations", str(end), "--runs-dir", str(args.study_dir / variant), *common]
+    return [*base, "--variant", variant, "--resume", str(run), "--iterations", str(end - last), *common]
 
 
 class Trainer:
@@ -100,22 +151,48 @@ class Trainer:
         return code
 
 
-def record_commit(study_dir: Path, args: argparse.Namespace) -> None:
-    """Write the study's commit and settings at its start; warn when it goes on at another commit."""
+def extends(recorded: dict, settings: dict) -> bool:
+    """Whether ``settings`` carry the recorded study on: more iterations, the same seed, robots and
+    steps, and the same learning rates over the iterations already recorded."""
+    done = recorded["iterations"]
+    same = all(recorded[k] == settings[k] for k in BUDGET if k not in ("iterations", "learning_rate_steps"))
+    return (same and settings["iterations"] > done
+            and [s for s in settings["learning_rate_steps"] if s[0] < done] == recorded["learning_rate_steps"])
+
+
+def record_study(study_dir: Path, args: argparse.Namespace) -> None:
+    """Write the study's commit and settings at its start, or an extension of a finished study;
+    warn when it goes on at a commit other than its stage's."""
     path = study_dir / "study.json"
     commit = git_commit()
     settings = {k: getattr(args, k) for k in BUDGET}
-    if path.is_file():
-        recorded = json.loads(path.read_text())
-        if recorded["commit"] != commit:
-            print(f"[ablation_training] warning: the study started at commit {recorded['commit']}, this is "
-                  f"{commit}; equal budget wants one commit for the three", flush=True)
-        if recorded["settings"] != settings:
-            raise ValueError(f"{path} records {recorded['settings']}; this command asks {settings}. "
-                             "Go on with the study's settings, or start another --study-dir")
+    if not path.is_file():
+        study_dir.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"commit": commit, "recipe": RECIPE, "settings": settings}, indent=2) + "\n")
         return
-    study_dir.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"commit": commit, "recipe": RECIPE, "settings": settings}, indent=2) + "\n")
+    study = json.loads(path.read_text())
+    recorded = {"learning_rate_steps": [], **study["settings"]}   # studies before steps had none
+    if recorded != settings:
+        if not extends(recorded, settings):
+            raise ValueError(f"{path} records {recorded}; this command asks {settings}. Go on with the study's "
+                             "settings, extend it (more --iterations, --learning-rate-steps only beyond its "
+                             "iterations), or start another --study-dir")
+        unfinished = [v for v in VARIANTS if not finished(study_run(study_dir / v), recorded["iterations"])]
+        if unfinished:
+            raise ValueError(f"{path}: finish {', '.join(unfinished)} at the study's {recorded['iterations']} "
+                             f"iterations before extending it to {settings['iterations']}, so that each stage "
+                             "runs at one commit for all three")
+        study["settings"] = settings
+        study["extensions"] = [*study.get("extensions", []),
+                               {"from_iterations": recorded["iterations"], "commit": commit, "settings": settings}]
+        path.write_text(json.dumps(study, indent=2) + "\n")
+        print(f"[ablation_training] extending the study from {recorded['iterations']} to {settings['iterations']} "
+              f"iterations at commit {commit}", flush=True)
+        return
+    stage_commit = study["extensions"][-1]["commit"] if study.get("extensions") else study["commit"]
+    if stage_commit != commit:
+        print(f"[ablation_training] warning: this stage of the study started at commit {stage_commit}, this is "
+              f"{commit}; equal budget wants one commit for the three", flush=True)
 
 
 def ship(study_dir: Path, variants: list[str]) -> int:
@@ -146,12 +223,15 @@ def train_all(trainer: Trainer, variants: list[str], args: argparse.Namespace) -
             continue
         start = "starting" if last_saved(run) is None else f"resuming {run} at iteration {last_saved(run)}"
         print(f"[ablation_training] {variant}: {start}; {args.iterations} iterations in all", flush=True)
-        code = trainer.run(train_command(variant, args, run))
-        run = study_run(args.study_dir / variant)
-        if code != 0 or trainer.stopped or not finished(run, args.iterations):
-            print(f"[ablation_training] {variant} stopped at iteration {last_saved(run)} of {args.iterations - 1} "
-                  f"(exit code {code}); run the same command to go on", file=sys.stderr, flush=True)
-            return code or 1
+        while not finished(run, args.iterations):
+            end, rate = phase(next_iteration(run), args.iterations, args.learning_rate_steps)
+            print(f"[ablation_training] {variant}: to iteration {end - 1} at learning rate {rate:g}", flush=True)
+            code = trainer.run(train_command(variant, args, run))
+            run = study_run(args.study_dir / variant)
+            if code != 0 or trainer.stopped or last_saved(run) != end - 1:
+                print(f"[ablation_training] {variant} stopped at iteration {last_saved(run)} of {args.iterations - 1} "
+                      f"(exit code {code}); run the same command to go on", file=sys.stderr, flush=True)
+                return code or 1
     print("[ablation_training] trained: " + ", ".join(f"{v} {study_run(args.study_dir / v)}" for v in variants),
           flush=True)
     return 0
@@ -162,6 +242,10 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--iterations", type=int, default=2000,
                         help="PPO iterations per variant (default: 2000, 12.3 M samples at 256 x 24)")
+    parser.add_argument("--learning-rate-steps", default="", metavar="IT:LR,...",
+                        help="Adam's learning rate from iteration IT on, e.g. 4000:2e-4,6000:1e-4 (default: none, "
+                             f"Table 3's {LEARNING_RATE:g} throughout); to extend a finished study, only beyond "
+                             "its iterations")
     parser.add_argument("--seed", type=int, default=1, help="the seed of every variant (default: 1)")
     parser.add_argument("--envs", type=int, default=256, help="parallel robots (default: 256)")
     parser.add_argument("--steps", type=int, default=24, help="control steps per robot per iteration (default: 24)")
@@ -187,7 +271,11 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1")
     try:
-        record_commit(args.study_dir, args)
+        args.learning_rate_steps = parse_learning_rate_steps(args.learning_rate_steps, args.iterations)
+    except ValueError as error:
+        parser.error(f"--learning-rate-steps {error}")
+    try:
+        record_study(args.study_dir, args)
         for variant in variants:   # one run per variant, checked before any training starts
             study_run(args.study_dir / variant)
     except ValueError as error:

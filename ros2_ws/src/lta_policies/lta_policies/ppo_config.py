@@ -82,6 +82,7 @@ EXPORT_FORMAT = "lta_actor/1"
 
 
 ENTROPY_COEF = 0.005   # π_L's PPO entropy bonus (ours; the table above)
+LEARNING_RATE = 5e-4   # Adam's, Supplementary Table 3
 
 
 def ppo_runner_config(
@@ -91,7 +92,7 @@ def ppo_runner_config(
     critic_hidden: tuple[int, ...] | list[int] = (512, 256, 128),
     activation: str = "leaky_relu",
     *,
-    learning_rate: float = 5e-4,
+    learning_rate: float = LEARNING_RATE,
     clip_param: float = 0.2,
     gamma: float = 0.99,
     lam: float = 0.95,

@@ -50,7 +50,8 @@ from lta_bgs.scheduler import DEFAULT_STANCE_FEET, STANCE_FEET
 from lta_policies.commands import CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
-from lta_policies.ppo_config import ENTROPY_COEF, export_actor, install_std_floor, ppo_runner_config
+from lta_policies.ppo_config import (ENTROPY_COEF, LEARNING_RATE, export_actor, install_std_floor,
+                                     ppo_runner_config)
 from lta_policies.recipes import DEFAULT_RECIPE, RECIPES
 from lta_policies.rewards import RewardWeights
 from lta_policies.warm_start import freeze_actor, is_deployment_file, load_deployed_actor
@@ -84,8 +85,8 @@ DEFAULT_CRITIC_WARMUP = 50   # iterations; a fresh critic's values are noise bef
 
 
 def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_interval: int = 50,
-                learning_rate: float = 5e-4, experiment_name: str = "lta_locomotion_bio", precision: str = "fp32",
-                symmetry: bool = False, entropy_coef: float = ENTROPY_COEF):
+                learning_rate: float = LEARNING_RATE, experiment_name: str = "lta_locomotion_bio",
+                precision: str = "fp32", symmetry: bool = False, entropy_coef: float = ENTROPY_COEF):
     """rsl_rl's OnPolicyRunner for ``env`` with LTA's PPO settings (ppo_config), its std floor, and
     Adam's foreach implementation (the same arithmetic, bit for bit, in fewer kernel calls).
 
@@ -193,7 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int,
                         help="seed of the env and torch (default: 0, or with --resume the run's own seed)")
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue this run from its newest checkpoint")
-    parser.add_argument("--learning-rate", type=float, default=5e-4,
+    parser.add_argument("--learning-rate", type=float, default=LEARNING_RATE,
                         help="Adam's learning rate, also over a loaded checkpoint's (default: 5e-4, Table 3; "
                              "lower it to settle a fine-tuning)")
     parser.add_argument("--init-from", type=Path, metavar="CKPT_OR_WEIGHTS",

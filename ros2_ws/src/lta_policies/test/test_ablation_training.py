@@ -83,7 +83,7 @@ def test_a_resumption_asks_train_for_the_iterations_left(tmp_path):
     run.mkdir(parents=True)
     args = argparse.Namespace(
         iterations=2000, seed=1, envs=256, steps=24, threads=2, precision="bf16", save_interval=50,
-        study_dir=tmp_path)
+        study_dir=tmp_path, learning_rate_steps=[])
     fresh = ablation_training.train_command("no_se", args, None)
     assert fresh[fresh.index("--recipe") + 1] == "flat" and fresh[fresh.index("--iterations") + 1] == "2000"
     (run / "model_1200.pt").touch()
@@ -93,6 +93,57 @@ def test_a_resumption_asks_train_for_the_iterations_left(tmp_path):
     assert not ablation_training.finished(run, 2000)
     (run / "model_1999.pt").touch()
     assert ablation_training.finished(run, 2000)
+
+
+def test_learning_rate_steps_are_parsed_and_split_the_study_into_phases():
+    steps = ablation_training.parse_learning_rate_steps("4000:2e-4, 6000:1e-4", 8000)
+    assert steps == [[4000, 2e-4], [6000, 1e-4]]
+    assert ablation_training.phase(0, 8000, steps) == (4000, 5e-4)   # Table 3's before the first step
+    assert ablation_training.phase(3999, 8000, steps) == (4000, 5e-4)
+    assert ablation_training.phase(4000, 8000, steps) == (6000, 2e-4)
+    assert ablation_training.phase(7000, 8000, steps) == (8000, 1e-4)
+    assert ablation_training.parse_learning_rate_steps("", 8000) == []
+    for bad, message in (("4000", "expected ITERATION:RATE"), ("x:1e-4", "expected ITERATION:RATE"),
+                         ("8000:1e-4", "must lie between 0"), ("0:1e-4", "must lie between 0"),
+                         ("4000:0", "finite number > 0"), ("4000:nan", "finite number > 0"),
+                         ("6000:1e-4,4000:2e-4", "increasing order")):
+        with pytest.raises(ValueError, match=message):
+            ablation_training.parse_learning_rate_steps(bad, 8000)
+
+
+def test_a_finished_study_is_extended_alike_with_its_learning_rate_steps(tmp_path, capsys):
+    study = tmp_path / "study"
+    assert ablation_training.main([*TINY, "--study-dir", str(study)]) == 0   # all three to iteration 1
+    extended = [*TINY, "--iterations", "4", "--learning-rate-steps", "3:1e-4", "--study-dir", str(study)]
+    assert ablation_training.main([*extended, "--variants", "bio"]) == 0
+    out = capsys.readouterr().out
+    assert "extending the study from 2 to 4 iterations" in out
+    assert "bio: to iteration 2 at learning rate 0.0005" in out and "bio: to iteration 3 at learning rate 0.0001" in out
+    run = ablation_training.study_run(study / "bio")
+    assert checkpoint_iterations(run)[-1] == 3
+    assert [(s["start_iteration"], s["learning_rate"]) for s in sessions(run)] == [(0, 5e-4), (1, 5e-4), (2, 1e-4)]
+    recorded = json.loads((study / "study.json").read_text())
+    assert recorded["settings"]["iterations"] == 4 and recorded["settings"]["learning_rate_steps"] == [[3, 1e-4]]
+    (extension,) = recorded["extensions"]
+    assert extension["from_iterations"] == 2
+    # Going on with the extension's settings is no new extension; going back to the old ones is refused.
+    assert ablation_training.main([*extended, "--variants", "bio"]) == 0
+    assert len(json.loads((study / "study.json").read_text())["extensions"]) == 1
+    assert ablation_training.main([*TINY, "--study-dir", str(study)]) == 2
+    assert "this command asks" in capsys.readouterr().err
+
+
+def test_an_extension_waits_for_the_study_to_finish_and_keeps_its_learning_rates(tmp_path, capsys):
+    study = tmp_path / "study"
+    study.mkdir()
+    settings = {"iterations": 2, "seed": 1, "envs": 4, "steps": 4}   # a study from before learning-rate steps
+    (study / "study.json").write_text(json.dumps({"commit": "abc", "recipe": "flat", "settings": settings}))
+    assert ablation_training.main([*TINY, "--iterations", "4", "--study-dir", str(study)]) == 2
+    assert "finish bio, no_beta, no_se at the study's 2 iterations" in capsys.readouterr().err
+    assert ablation_training.main([*TINY, "--iterations", "4", "--learning-rate-steps", "1:1e-4",
+                                   "--study-dir", str(study)]) == 2   # would change iterations already run
+    assert "this command asks" in capsys.readouterr().err
+    assert not (study / "bio").exists()
 
 
 def test_ship_names_the_study_files_and_prints_the_evaluation(tmp_path, monkeypatch, capsys):
