@@ -21,6 +21,7 @@ A finished study can be extended alike for the three: a larger --iterations, wit
 4000:2e-4,6000:1e-4``: Table 3's 5e-4 up to iteration 3999, then 2e-4, then 1e-4). The study must
 first be finished at its recorded iterations, so that each stage of it runs at one commit for all
 three; study.json records each extension with its commit.
+
 With ``--ship`` the finished study is shipped into lta_policies/data as ``STUDY_FILES`` names it
 (``lta_policies.ship``; the flat-only π_L^bio is its own file, apart from the default π_L), and the
 evaluation command (``lta_policies.ablations``) is printed.
