@@ -18,7 +18,8 @@ Equal budget also means the same code: the study records the commit it started a
 
 A finished study can be extended alike for the three: a larger --iterations, with
 --learning-rate-steps for the new iterations (e.g. ``--iterations 8000 --learning-rate-steps
-4000:2e-4,6000:1e-4``: Table 3's 5e-4 up to iteration 3999, then 2e-4, then 1e-4). The study must
+4000:2e-4,6000:1e-4``: Table 3's 5e-4 up to iteration 3999, then 2e-4, then 1e-4; a phase resumes
+from the last checkpoint of the one before, so that iteration runs again at the new rate). The study must
 first be finished at its recorded iterations, so that each stage of it runs at one commit for all
 three; study.json records each extension with its commit.
 
@@ -77,7 +78,8 @@ def parse_learning_rate_steps(text: str, iterations: int) -> list[list]:
 
 
 def phase(next_iteration: int, iterations: int, steps: list[list]) -> tuple[int, float]:
-    """The learning rate at ``next_iteration`` and the iteration where it next changes (or the study ends)."""
+    """(end, rate): the iteration where the learning rate next changes (or the study ends), and the
+    rate at ``next_iteration``."""
     rate, end = LEARNING_RATE, iterations
     for at_iteration, value in steps:
         if at_iteration > next_iteration:
@@ -123,7 +125,7 @@ def train_command(variant: str, args: argparse.Namespace, run: Path | None) -> l
     end, rate = phase(next_iteration(run), args.iterations, args.learning_rate_steps)
     common = ["--envs", str(args.envs), "--steps", str(args.steps), "--threads", str(args.threads),
               "--precision", args.precision, "--save-interval", str(args.save_interval),
-              "--learning-rate", f"{rate:g}"]
+              "--learning-rate", repr(rate)]   # repr: the rate study.json records, every digit
     base = [sys.executable, "-m", "lta_policies.train", "locomotion"]
     last = last_saved(run)
     if last is None:
@@ -152,6 +154,13 @@ class Trainer:
         return code
 
 
+def write_study(path: Path, study: dict) -> None:
+    """study.json, replaced whole (a crash mid-write leaves the old file, not half of the new)."""
+    partial = path.with_suffix(".json.partial")
+    partial.write_text(json.dumps(study, indent=2) + "\n")
+    os.replace(partial, path)
+
+
 def extends(recorded: dict, settings: dict) -> bool:
     """Whether ``settings`` carry the recorded study on: more iterations, the same seed, robots and
     steps, and the same learning rates over the iterations already recorded."""
@@ -169,10 +178,19 @@ def record_study(study_dir: Path, args: argparse.Namespace) -> None:
     settings = {k: getattr(args, k) for k in BUDGET}
     if not path.is_file():
         study_dir.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({"commit": commit, "recipe": RECIPE, "settings": settings}, indent=2) + "\n")
+        write_study(path, {"commit": commit, "recipe": RECIPE, "settings": settings})
         return
-    study = json.loads(path.read_text())
-    recorded = {"learning_rate_steps": [], **study["settings"]}   # studies before steps had none
+    try:
+        study = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path} is not JSON ({error})") from None
+    settings_recorded = study.get("settings") if isinstance(study, dict) else None
+    if not isinstance(settings_recorded, dict):
+        settings_recorded = {}
+    recorded = {"learning_rate_steps": [], **settings_recorded}   # studies before steps had none
+    if set(recorded) != set(BUDGET) or "commit" not in study:
+        raise ValueError(f"{path} is not a study record (its settings should name {', '.join(BUDGET)}, "
+                         "and the study its commit)")
     if recorded != settings:
         if not extends(recorded, settings):
             raise ValueError(f"{path} records {recorded}; this command asks {settings}. Go on with the study's "
@@ -181,12 +199,13 @@ def record_study(study_dir: Path, args: argparse.Namespace) -> None:
         unfinished = [v for v in VARIANTS if not finished(study_run(study_dir / v), recorded["iterations"])]
         if unfinished:
             raise ValueError(f"{path}: finish {', '.join(unfinished)} at the study's {recorded['iterations']} "
-                             f"iterations before extending it to {settings['iterations']}, so that each stage "
-                             "runs at one commit for all three")
+                             f"iterations (this command with --iterations {recorded['iterations']} and the study's "
+                             f"learning-rate steps) before extending it to {settings['iterations']}, so that each "
+                             "stage runs at one commit for all three")
         study["settings"] = settings
         study["extensions"] = [*study.get("extensions", []),
                                {"from_iterations": recorded["iterations"], "commit": commit, "settings": settings}]
-        path.write_text(json.dumps(study, indent=2) + "\n")
+        write_study(path, study)
         print(f"[ablation_training] extending the study from {recorded['iterations']} to {settings['iterations']} "
               f"iterations at commit {commit}", flush=True)
         return
@@ -225,6 +244,8 @@ def train_all(trainer: Trainer, variants: list[str], args: argparse.Namespace) -
         start = "starting" if last_saved(run) is None else f"resuming {run} at iteration {last_saved(run)}"
         print(f"[ablation_training] {variant}: {start}; {args.iterations} iterations in all", flush=True)
         while not finished(run, args.iterations):
+            if trainer.stopped:   # a Ctrl-C between two phases
+                return 1
             end, rate = phase(next_iteration(run), args.iterations, args.learning_rate_steps)
             print(f"[ablation_training] {variant}: to iteration {end - 1} at learning rate {rate:g}", flush=True)
             code = trainer.run(train_command(variant, args, run))

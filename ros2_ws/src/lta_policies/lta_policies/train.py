@@ -22,7 +22,9 @@ interval is lost); --init-from starts a new run from a checkpoint's networks, no
 optimiser and curricula (fine-tuning after a change of reward or commands, or going back to an
 earlier checkpoint of a run), or from deployment weights (a
 shipped policy such as lta_policies/data/pi_L_bio.pt: actor, normaliser and std; the critic
-starts fresh and learns alone for --critic-warmup iterations first).
+starts fresh and learns alone for --critic-warmup iterations first). Deployment weights keep no
+curriculum state, so a fine-tuning from them widens the "robust" command ranges again from 0.6 unless
+--command-reach 1 starts them whole.
 
 Under torchrun (WORLD_SIZE > 1, --device cuda) each process drives one GPU through rsl_rl's
 torch.distributed support: rank r simulates its own robots with seed --seed + r, and only rank 0

@@ -146,6 +146,29 @@ def test_an_extension_waits_for_the_study_to_finish_and_keeps_its_learning_rates
     assert not (study / "bio").exists()
 
 
+def test_a_resumption_mid_phase_goes_on_at_that_phases_rate(tmp_path):
+    run = tmp_path / "bio" / "locomotion_bio_20260101_000000"
+    run.mkdir(parents=True)
+    (run / "model_4500.pt").touch()
+    args = argparse.Namespace(
+        iterations=8000, seed=1, envs=256, steps=24, threads=2, precision="fp32", save_interval=50,
+        study_dir=tmp_path, learning_rate_steps=[[4000, 2e-4], [6000, 1e-4]])
+    command = ablation_training.train_command("bio", args, run)
+    assert command[command.index("--iterations") + 1] == "1500"   # iterations 4500 to 5999
+    assert float(command[command.index("--learning-rate") + 1]) == 2e-4
+
+
+def test_a_broken_study_record_is_one_line(tmp_path, capsys):
+    study = tmp_path / "study"
+    study.mkdir()
+    for text in ("{", '{"commit": "abc", "settings": [1]}', '{"settings": {"iterations": 2}}'):
+        (study / "study.json").write_text(text)
+        assert ablation_training.main([*TINY, "--study-dir", str(study)]) == 2
+        err = capsys.readouterr().err
+        assert "study.json is not" in err and len(err.strip().splitlines()) == 1
+    assert not (study / "bio").exists()
+
+
 def test_ship_names_the_study_files_and_prints_the_evaluation(tmp_path, monkeypatch, capsys):
     for variant in ablation_training.VARIANTS:
         (tmp_path / variant / f"locomotion_{variant}_20260101_000000").mkdir(parents=True)

@@ -89,7 +89,15 @@ def test_command_reach_starts_a_new_runs_curriculum_and_is_refused_where_it_cann
     (run,) = (tmp_path / "runs").iterdir()
     session = json.loads((run / "provenance.json").read_text())["sessions"][0]
     assert session["start_command_reach"] == 0.9   # the recipe's own is 0.6
-    assert session["command_reach"] >= 0.9
+    # From a checkpoint, the option replaces the reach the checkpoint restores.
+    plain = tmp_path / "plain"
+    assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--runs-dir", str(plain)]) == 0
+    (plain_run,) = plain.iterdir()
+    assert json.loads((plain_run / "provenance.json").read_text())["sessions"][0]["start_command_reach"] == 0.6
+    assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--init-from",
+                       str(plain_run / "model_0.pt"), "--command-reach", "0.8", "--runs-dir", str(tmp_path / "tuned")]) == 0
+    (tuned,) = (tmp_path / "tuned").iterdir()
+    assert json.loads((tuned / "provenance.json").read_text())["sessions"][0]["start_command_reach"] == 0.8
     for args, message in ((["--recipe", "robust", "--command-reach", "0"], "--command-reach must lie in (0, 1]"),
                           (["--recipe", "robust", "--command-reach", "1.2"], "--command-reach must lie in (0, 1]"),
                           (["--recipe", "flat", "--command-reach", "1"], "--command-reach needs a recipe with"),
@@ -99,6 +107,7 @@ def test_command_reach_starts_a_new_runs_curriculum_and_is_refused_where_it_cann
         assert message in capsys.readouterr().err
     assert not (tmp_path / "refused").exists()
     assert len(list((tmp_path / "runs").iterdir())) == 1
+    assert len(json.loads((run / "provenance.json").read_text())["sessions"]) == 1   # the resume never ran
 
 
 def test_gait_weights_reach_the_commands_and_the_provenance(tmp_path, capsys):
