@@ -1,7 +1,7 @@
 """Evaluate a trained π_L, or π_G, in the training env (batched, estimator in the loop, no ROS).
 
     python -m lta_policies.evaluate locomotion --policy PATH
-        [--protocol fig3a|fig3b|gaits|fig4|sideways|stops|fig3c|scripts] [--variant bio] [--out DIR]
+        [--protocol fig3a|fig3b|gaits|fig4|sideways|stops|fig3c|scripts] [--variant V] [--out DIR]
         [--seed S] [--threads N] [--terrains T1,T2] [--script FILE ...] [--runs N]
     python -m lta_policies.evaluate gait --protocol fig4|fig5 [--policy [NAME=]PI_G.pt ...] ...
         (π_G: the paper's Figures 4 and 5, lta_policies.evaluate_gait; its options:
@@ -46,21 +46,45 @@ from lta_bgs.gaits import NAMES, NUM_GAITS
 from lta_policies import fig3b
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.fig3a import DEPLOYED_STATE, TERRAINS as FIG3A_TERRAINS
-from lta_policies.observation import VARIANTS
+from lta_policies.observation import VARIANTS, observation_dim
 from lta_policies.metrics import contact_error, velocity_error
-from lta_policies.policy_file import checkpoint_stance_feet
+from lta_policies.policy_file import checkpoint_stance_feet, policy_variant, recorded_variant, variant_of_inputs
 from lta_policies.ppo_config import export_actor, load_actor
 from lta_policies.profiles import PAPER_DATA, SCRIPT_SEEDS
 
 WARMUP_S = 1.0  # skip the first second after a (re)start: the gait is still being entered
 
 
+def is_checkpoint(path: Path) -> bool:
+    """Whether ``path`` is a training checkpoint (model_<it>.pt) rather than deployment weights."""
+    blob = torch.load(path, map_location="cpu", weights_only=True)
+    return isinstance(blob, dict) and "actor_state_dict" in blob
+
+
 def actor_from_file(path: Path) -> torch.nn.Module:
     """Deployment weights (actor.pt), or the actor of a training checkpoint (model_<it>.pt)."""
-    blob = torch.load(path, map_location="cpu", weights_only=True)
-    if isinstance(blob, dict) and "actor_state_dict" in blob:
+    if is_checkpoint(path):
+        blob = torch.load(path, map_location="cpu", weights_only=True)
         return export_actor(blob, None, stance_feet=checkpoint_stance_feet(path))
     return load_actor(path)
+
+
+def resolve_variant(path: Path, given: str | None) -> str:
+    """The π_L variant to evaluate ``path`` as: ``given`` (--variant), else what the file or its
+    records say (``policy_file.policy_variant``; a checkpoint: its run's config.json). ValueError in
+    one line when the file does not take that variant's inputs."""
+    actor = actor_from_file(path)
+    if given is None:
+        if is_checkpoint(path):
+            found = recorded_variant(path)
+            given = found[0] if found is not None else variant_of_inputs(path, actor.obs_dim).variant
+        else:
+            given = policy_variant(path).variant
+    if given not in VARIANTS:
+        raise ValueError(f"{path}: recorded variant {given!r} is not a π_L variant; valid: {', '.join(VARIANTS)}")
+    if observation_dim(given) != actor.obs_dim:
+        raise ValueError(f"{path} takes {actor.obs_dim} inputs; variant '{given}' gives {observation_dim(given)}")
+    return given
 
 
 def evaluate(actor_path: Path, variant: str, robots_per_gait: int, seconds: float, seed: int,
@@ -200,7 +224,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="where the tables (CSV, markdown, JSON) and plots go (default: runs/eval)")
     parser.add_argument("--paper-data", type=Path, default=PAPER_DATA,
                         help=f"the authors' figure data, for fig4 and fig3c (default: {PAPER_DATA})")
-    parser.add_argument("--variant", choices=VARIANTS, default="bio", help="the variant it was trained as")
+    parser.add_argument("--variant", choices=VARIANTS,
+                        help="the variant it was trained as (default: what the file or its records say, as "
+                             "run sim --policy reads it)")
     parser.add_argument("--robots-per-gait", type=int, default=8, help="gaits: robots holding each gait (default: 8)")
     parser.add_argument("--seconds", type=float, default=10.0, help="gaits: simulated seconds (default: 10)")
     parser.add_argument("--seed", type=int, default=123, help="seed of commands and noise (default: 123)")
@@ -219,6 +245,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("π_G's options follow the word gait: python -m lta_policies.evaluate gait [options]")
     if not args.policy.is_file():
         parser.error(f"no such file: {args.policy}")
+    try:
+        args.variant = resolve_variant(args.policy, args.variant)
+    except ValueError as error:
+        parser.error(str(error))
     default_terrains = fig3b.TERRAINS if args.protocol == "fig3b" else FIG3A_TERRAINS
     names = (default_terrains if args.terrains is None
              else tuple(t.strip() for t in args.terrains.split(",") if t.strip()))

@@ -78,6 +78,12 @@ def policy_variant(path: Path) -> PolicyVariant:
             raise ValueError(f"{record} records variant '{variant}' ({observation_dim(variant)} inputs), "
                              f"but {path} takes {inputs}")
         return PolicyVariant(variant, source)
+    return variant_of_inputs(path, inputs)
+
+
+def variant_of_inputs(path: Path, inputs: int) -> PolicyVariant:
+    """The variant a π_L with ``inputs`` inputs and no record is taken as: the one variant that takes
+    them, else bio (``assumed``); ValueError when none does."""
     fits = [v for v in VARIANTS if observation_dim(v) == inputs]
     if len(fits) == 1:
         return PolicyVariant(fits[0], f"no record; {inputs} inputs are {fits[0]}'s alone")

@@ -413,3 +413,12 @@ def test_a_nan_loss_stops_training_naming_it():
     with pytest.raises(FloatingPointError, match="non-finite PPO loss.*value"):
         checked()
     assert stop_on_non_finite_loss(lambda: {"surrogate": 0.1})() == {"surrogate": 0.1}
+
+
+def test_evaluate_reads_a_checkpoints_variant_from_its_run(tmp_path):
+    from lta_policies.evaluate import resolve_variant
+
+    assert train_main([*SMALL, "--iterations", "1", "--variant", "no_se", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert resolve_variant(run / "model_0.pt", None) == "no_se"   # 69 inputs, as bio's: only the run says
+    assert resolve_variant(run / "actor.pt", None) == "no_se"
