@@ -197,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="seed of the env and torch (default: 0, or with --resume the run's own seed)")
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue this run from its newest checkpoint")
     parser.add_argument("--learning-rate", type=float, default=LEARNING_RATE,
-                        help="Adam's learning rate, also over a loaded checkpoint's (default: 5e-4, Table 3; "
+                        help=f"Adam's learning rate, also over a loaded checkpoint's (default: {LEARNING_RATE:g}, Table 3; "
                              "lower it to settle a fine-tuning)")
     parser.add_argument("--init-from", type=Path, metavar="CKPT_OR_WEIGHTS",
                         help="start a new run from this model_<it>.pt (fine-tune; its iteration count carries "
