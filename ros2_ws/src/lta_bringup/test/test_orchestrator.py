@@ -270,11 +270,16 @@ print("exit", run_node(traced_node), "after", sent, "nested signals", flush=True
 """
 
 
+TRIES_FOR_A_NESTED_SIGNAL = 12   # at one in two, all 12 miss once in 4096 runs
+
+
 def test_a_stop_signal_that_lands_inside_the_stop_handler_does_not_hang_the_node():
     """A killed orchestrator's node gets SIGTERM more than once, microseconds apart: the kernel sends
     the parent-death signal each time the node passes to another of the dying parent's threads. A
     stop handler that took a lock (threading.Event.set) deadlocked when the next one landed in it."""
-    for _ in range(3):  # the first signal may land while the tracer itself runs: then none nests
+    # The first signal may land while the tracer itself runs: then none nests. That is about half of
+    # the tries on 2 cores (8 tries by hand: 4 nested), so 3 tries failed one CI run in 8.
+    for _ in range(TRIES_FOR_A_NESTED_SIGNAL):
         child = subprocess.Popen([sys.executable, "-c", NESTED_STOP_SIGNALS], stdout=subprocess.PIPE,
                                  stderr=subprocess.STDOUT, text=True)
         try:
@@ -291,7 +296,7 @@ def test_a_stop_signal_that_lands_inside_the_stop_handler_does_not_hang_the_node
         assert child.returncode == 0 and "exit 0 after" in out, out
         if "after 0 nested" not in out:
             return
-    pytest.fail("no signal landed inside the stop handler in 3 tries")
+    pytest.fail(f"no signal landed inside the stop handler in {TRIES_FOR_A_NESTED_SIGNAL} tries")
 
 
 def start_stack(record) -> tuple[subprocess.Popen, list[str], list[int]]:
