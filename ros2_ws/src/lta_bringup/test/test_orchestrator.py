@@ -278,7 +278,8 @@ def test_a_stop_signal_that_lands_inside_the_stop_handler_does_not_hang_the_node
     the parent-death signal each time the node passes to another of the dying parent's threads. A
     stop handler that took a lock (threading.Event.set) deadlocked when the next one landed in it."""
     # The first signal may land while the tracer itself runs: then none nests. That is about half of
-    # the tries on 2 cores (8 tries by hand: 4 nested), so 3 tries failed one CI run in 8.
+    # the tries on 2 cores (8 tries by hand: 4 nested), so 3 tries would all miss in about one run
+    # in 8 (a fresh-clone CI run did).
     for _ in range(TRIES_FOR_A_NESTED_SIGNAL):
         child = subprocess.Popen([sys.executable, "-c", NESTED_STOP_SIGNALS], stdout=subprocess.PIPE,
                                  stderr=subprocess.STDOUT, text=True)

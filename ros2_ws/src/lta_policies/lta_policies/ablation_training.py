@@ -117,12 +117,11 @@ def next_iteration(run: Path | None) -> int:
     return 0 if last is None else last + 1
 
 
-def train_command(variant: str, args: argparse.Namespace, run: Path | None) -> list[str]:
-    """The ``train`` command that brings ``variant`` to the end of its current phase (the next
-    learning-rate step, or ``args.iterations``) at that phase's learning rate: a fresh run, or the
+def train_command(variant: str, args: argparse.Namespace, run: Path | None, end: int, rate: float) -> list[str]:
+    """The ``train`` command that brings ``variant`` to iteration ``end`` - 1, the end of its current
+    phase, at that phase's learning rate ``rate`` (both from ``phase``): a fresh run, or the
     resumption of ``run`` (a resumed run goes on at the iteration of its newest checkpoint, which it
     runs again). The recipe and settings are the study's."""
-    end, rate = phase(next_iteration(run), args.iterations, args.learning_rate_steps)
     common = ["--envs", str(args.envs), "--steps", str(args.steps), "--threads", str(args.threads),
               "--precision", args.precision, "--save-interval", str(args.save_interval),
               "--learning-rate", repr(rate)]   # repr: the rate study.json records, every digit
@@ -248,7 +247,7 @@ def train_all(trainer: Trainer, variants: list[str], args: argparse.Namespace) -
                 return 1
             end, rate = phase(next_iteration(run), args.iterations, args.learning_rate_steps)
             print(f"[ablation_training] {variant}: to iteration {end - 1} at learning rate {rate:g}", flush=True)
-            code = trainer.run(train_command(variant, args, run))
+            code = trainer.run(train_command(variant, args, run, end, rate))
             run = study_run(args.study_dir / variant)
             if code != 0 or trainer.stopped or last_saved(run) != end - 1:
                 print(f"[ablation_training] {variant} stopped at iteration {last_saved(run)} of {args.iterations - 1} "

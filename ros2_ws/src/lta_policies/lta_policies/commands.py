@@ -120,6 +120,13 @@ class CommandConfig:
             raise ValueError(f"backward_fraction must lie in [0, 1], got {self.backward_fraction}")
         if not 0.0 < self.initial_reach <= 1.0:
             raise ValueError(f"initial_reach must lie in (0, 1], got {self.initial_reach}")
+        if self.initial_reach < 1.0 and self.vx_max_by_gait is None:
+            raise ValueError("initial_reach < 1 scales per-gait ranges; give vx_max_by_gait and vy_max_by_gait")
+
+    @property
+    def has_curriculum(self) -> bool:
+        """Whether the per-gait ranges start narrowed and widen as the robots track them."""
+        return self.initial_reach < 1.0
 
     def limits(self, reach: float = 1.0) -> CommandLimits:
         """The largest forward v_x, |v_y|, |omega_z| and backward v_x a command drawn from this config

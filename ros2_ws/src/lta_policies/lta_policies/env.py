@@ -210,7 +210,7 @@ class LocomotionEnv:
             self.commands = RandomCommands(n, self.dt, self.rng, cfg.commands, cfg.held_gaits)
         # The command curriculum of per-gait ranges (CommandConfig.initial_reach), when there is one.
         self._widen_commands = (self.commands.widen if isinstance(self.commands, RandomCommands)
-                                and self.commands.cfg.initial_reach < 1.0 else None)
+                                and self.commands.cfg.has_curriculum else None)
         self.time = np.zeros(n)
         self.kp = np.full(n, C.KP)
         self.kd = np.full(n, C.KD)

@@ -49,33 +49,33 @@ from lta_policies.fig3a import DEPLOYED_STATE, TERRAINS as FIG3A_TERRAINS
 from lta_policies.observation import VARIANTS, observation_dim
 from lta_policies.metrics import contact_error, velocity_error
 from lta_policies.policy_file import checkpoint_stance_feet, policy_variant, recorded_variant, variant_of_inputs
-from lta_policies.ppo_config import export_actor, load_actor
+from lta_policies.ppo_config import actor_from_export, export_actor
 from lta_policies.profiles import PAPER_DATA, SCRIPT_SEEDS
 
 WARMUP_S = 1.0  # skip the first second after a (re)start: the gait is still being entered
 
 
-def is_checkpoint(path: Path) -> bool:
-    """Whether ``path`` is a training checkpoint (model_<it>.pt) rather than deployment weights."""
+def read_actor(path: Path) -> tuple[torch.nn.Module, bool]:
+    """The actor of deployment weights (actor.pt) or of a training checkpoint (model_<it>.pt), and
+    whether ``path`` was a checkpoint; the file is read once."""
     blob = torch.load(path, map_location="cpu", weights_only=True)
-    return isinstance(blob, dict) and "actor_state_dict" in blob
+    if isinstance(blob, dict) and "actor_state_dict" in blob:
+        return export_actor(blob, None, stance_feet=checkpoint_stance_feet(path)), True
+    return actor_from_export(blob, path), False
 
 
 def actor_from_file(path: Path) -> torch.nn.Module:
     """Deployment weights (actor.pt), or the actor of a training checkpoint (model_<it>.pt)."""
-    if is_checkpoint(path):
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-        return export_actor(blob, None, stance_feet=checkpoint_stance_feet(path))
-    return load_actor(path)
+    return read_actor(path)[0]
 
 
-def resolve_variant(path: Path, given: str | None) -> str:
-    """The π_L variant to evaluate ``path`` as: ``given`` (--variant), else what the file or its
-    records say (``policy_file.policy_variant``; a checkpoint: its run's config.json). ValueError in
-    one line when the file does not take that variant's inputs."""
-    actor = actor_from_file(path)
+def load_for_evaluation(path: Path, given: str | None) -> tuple[torch.nn.Module, str]:
+    """The actor of ``path`` and the π_L variant to evaluate it as: ``given`` (--variant), else what
+    the file or its records say (``policy_file.policy_variant``; a checkpoint: its run's
+    config.json). ValueError in one line when the file does not take that variant's inputs."""
+    actor, checkpoint = read_actor(path)
     if given is None:
-        if is_checkpoint(path):
+        if checkpoint:
             found = recorded_variant(path)
             given = found[0] if found is not None else variant_of_inputs(path, actor.obs_dim).variant
         else:
@@ -84,12 +84,11 @@ def resolve_variant(path: Path, given: str | None) -> str:
         raise ValueError(f"{path}: recorded variant {given!r} is not a π_L variant; valid: {', '.join(VARIANTS)}")
     if observation_dim(given) != actor.obs_dim:
         raise ValueError(f"{path} takes {actor.obs_dim} inputs; variant '{given}' gives {observation_dim(given)}")
-    return given
+    return actor, given
 
 
-def evaluate(actor_path: Path, variant: str, robots_per_gait: int, seconds: float, seed: int,
+def evaluate(actor: torch.nn.Module, variant: str, robots_per_gait: int, seconds: float, seed: int,
              threads: int) -> dict:
-    actor = actor_from_file(actor_path)
     n = robots_per_gait * NUM_GAITS
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed,
                                             episode_seconds=seconds + 1.0, stance_feet=actor.stance_feet,
@@ -171,12 +170,11 @@ def script_paths(given: list[Path] | None) -> list[Path]:
     return paths
 
 
-def run_profile(args, terrains: tuple[str, ...]) -> int:
-    """The replayed command profiles: print the table, write it and its JSON to --out.
-    ``terrains``: fig3b's and scripts' (the other profiles have their own)."""
+def run_profile(args, actor: torch.nn.Module, terrains: tuple[str, ...]) -> int:
+    """The replayed command profiles of ``actor`` (--policy): print the table, write it and its JSON
+    to --out. ``terrains``: fig3b's and scripts' (the other profiles have their own)."""
     from lta_policies import profiles
 
-    actor = actor_from_file(args.policy)
     args.out.mkdir(parents=True, exist_ok=True)
     name = f"{args.protocol}_{args.variant}"
     if args.protocol == "fig4":
@@ -246,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.policy.is_file():
         parser.error(f"no such file: {args.policy}")
     try:
-        args.variant = resolve_variant(args.policy, args.variant)
+        actor, args.variant = load_for_evaluation(args.policy, args.variant)
     except ValueError as error:
         parser.error(str(error))
     default_terrains = fig3b.TERRAINS if args.protocol == "fig3b" else FIG3A_TERRAINS
@@ -259,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
         from lta_policies.fig3a import run_protocol
 
         terrains = tuple(FIG3A_TERRAINS.index(t) for t in names)
-        print(run_protocol(actor_from_file(args.policy), args.variant, args.out, args.seed, args.threads, terrains)[0])
+        print(run_protocol(actor, args.variant, args.out, args.seed, args.threads, terrains)[0])
         print(f"[evaluate] wrote {args.out}/fig3a_{args.variant}.csv and .md")
         return 0
     if args.runs < 1:
@@ -270,8 +268,8 @@ def main(argv: list[str] | None = None) -> int:
         except (ValueError, FileNotFoundError) as error:
             parser.error(str(error))
     if args.protocol in ("fig3b", "fig4", "sideways", "stops", "fig3c", "scripts"):
-        return run_profile(args, names)
-    result = evaluate(args.policy, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)
+        return run_profile(args, actor, names)
+    result = evaluate(actor, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)
     print(format_result(result))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))

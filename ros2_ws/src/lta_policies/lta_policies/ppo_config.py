@@ -326,9 +326,13 @@ def load_actor(path: str | os.PathLike, map_location: str = "cpu") -> nn.Module:
     It exposes ``.obs_dim``, ``.num_actions``, ``.obs_groups`` (concatenate those groups in order) and
     ``.stance_feet`` (the scheduler setting its inputs were trained with).
     """
-    blob = torch.load(path, map_location=map_location, weights_only=True)
+    return actor_from_export(torch.load(path, map_location=map_location, weights_only=True), path)
+
+
+def actor_from_export(blob: dict, source) -> nn.Module:
+    """``load_actor`` of an ``export_actor`` file already loaded (``blob``) from ``source``."""
     if blob.get("format") != EXPORT_FORMAT:
-        raise ValueError(f"{path}: not an {EXPORT_FORMAT} file")
+        raise ValueError(f"{source}: not an {EXPORT_FORMAT} file")
     actor = DeployedActor(blob["layer_dims"], blob["activation"], blob["activation_param"], blob["obs_eps"],
                           blob["obs_groups"], blob.get("stance_feet", DEFAULT_STANCE_FEET))
     actor.load_state_dict(blob["state_dict"])

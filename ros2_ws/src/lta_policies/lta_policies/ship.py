@@ -29,7 +29,7 @@ import torch
 
 from lta_bgs.scheduler import DEFAULT_STANCE_FEET
 from lta_policies import DATA_DIR
-from lta_policies.evaluate import evaluate, format_result
+from lta_policies.evaluate import actor_from_file, evaluate, format_result
 from lta_policies.ppo_config import export_actor
 from lta_policies.recipes import DEFAULT_RECIPE, saved_reach
 from lta_policies.train import checkpoint_iterations, latest_checkpoint
@@ -177,14 +177,14 @@ def main(argv: list[str] | None = None) -> int:
     args.out_dir.mkdir(parents=True, exist_ok=True)
     weights = args.out_dir / f"{args.name}.pt"
     export_actor(blob, weights, variant=env_cfg["variant"], stance_feet=env_cfg.get("stance_feet", DEFAULT_STANCE_FEET))
-    result = evaluate(weights, env_cfg["variant"], args.robots_per_gait, args.seconds, seed=123, threads=args.threads)
+    actor = actor_from_file(weights)   # the file just written, as a user will load it
+    result = evaluate(actor, env_cfg["variant"], args.robots_per_gait, args.seconds, seed=123, threads=args.threads)
     print(format_result(result))
     fig3a = None
     if args.fig3a:
-        from lta_policies.evaluate import actor_from_file
         from lta_policies.fig3a import run_protocol, summary
 
-        rows = run_protocol(actor_from_file(weights), env_cfg["variant"], args.fig3a, seed=123, threads=args.threads)[1]
+        rows = run_protocol(actor, env_cfg["variant"], args.fig3a, seed=123, threads=args.threads)[1]
         fig3a = {"command": f"python -m lta_policies.evaluate locomotion --policy {weights.name} --protocol fig3a "
                             f"--variant {env_cfg['variant']} --seed 123", "terrains": summary(rows)}
     record = {

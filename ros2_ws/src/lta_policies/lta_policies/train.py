@@ -161,7 +161,7 @@ def check_command_reach(reach: float | None, commands: CommandConfig, resume: bo
     if resume:
         parser.error("--command-reach starts a new run's command curriculum; a resumed run goes on at "
                      "its checkpoint's reach")
-    if commands.vx_max_by_gait is None or commands.initial_reach >= 1.0:
+    if not commands.has_curriculum:
         parser.error("--command-reach needs a recipe with a command curriculum (robust)")
     if not (math.isfinite(reach) and 0.0 < reach <= 1.0):
         parser.error(f"--command-reach must lie in (0, 1], got {reach:g}")

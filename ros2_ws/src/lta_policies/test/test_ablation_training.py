@@ -84,10 +84,10 @@ def test_a_resumption_asks_train_for_the_iterations_left(tmp_path):
     args = argparse.Namespace(
         iterations=2000, seed=1, envs=256, steps=24, threads=2, precision="bf16", save_interval=50,
         study_dir=tmp_path, learning_rate_steps=[])
-    fresh = ablation_training.train_command("no_se", args, None)
+    fresh = ablation_training.train_command("no_se", args, None, *ablation_training.phase(0, 2000, []))
     assert fresh[fresh.index("--recipe") + 1] == "flat" and fresh[fresh.index("--iterations") + 1] == "2000"
     (run / "model_1200.pt").touch()
-    resumed = ablation_training.train_command("no_se", args, run)
+    resumed = ablation_training.train_command("no_se", args, run, *ablation_training.phase(1201, 2000, []))
     assert resumed[resumed.index("--resume") + 1] == str(run) and "--recipe" not in resumed
     assert resumed[resumed.index("--iterations") + 1] == "800"   # iterations 1200 to 1999
     assert not ablation_training.finished(run, 2000)
@@ -153,7 +153,8 @@ def test_a_resumption_mid_phase_goes_on_at_that_phases_rate(tmp_path):
     args = argparse.Namespace(
         iterations=8000, seed=1, envs=256, steps=24, threads=2, precision="fp32", save_interval=50,
         study_dir=tmp_path, learning_rate_steps=[[4000, 2e-4], [6000, 1e-4]])
-    command = ablation_training.train_command("bio", args, run)
+    end, rate = ablation_training.phase(ablation_training.next_iteration(run), 8000, args.learning_rate_steps)
+    command = ablation_training.train_command("bio", args, run, end, rate)
     assert command[command.index("--iterations") + 1] == "1500"   # iterations 4500 to 5999
     assert float(command[command.index("--learning-rate") + 1]) == 2e-4
 

@@ -249,6 +249,9 @@ def test_command_ranges_are_checked():
         CommandConfig(lateral_share=1.5)
     with pytest.raises(ValueError, match="initial_reach"):
         CommandConfig(initial_reach=0.0)
+    with pytest.raises(ValueError, match="scales per-gait ranges"):   # Table 4's one range has no reach
+        CommandConfig(initial_reach=0.6)
+    assert WIDE_COMMANDS.has_curriculum and not dataclasses.replace(WIDE_COMMANDS, initial_reach=1.0).has_curriculum
     for share in ("zero_speed_share", "fast_share", "backward_fraction"):
         with pytest.raises(ValueError, match=share):
             CommandConfig(**{share: -0.1})

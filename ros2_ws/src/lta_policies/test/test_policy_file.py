@@ -184,14 +184,14 @@ def test_a_wrong_or_unreadable_variant_record_fails_in_one_line(tmp_path, make, 
 
 
 def test_evaluate_takes_the_variant_from_the_file_and_refuses_one_that_does_not_fit(tmp_path, capsys):
-    from lta_policies.evaluate import main as evaluate_main, resolve_variant
+    from lta_policies.evaluate import main as evaluate_main, load_for_evaluation
 
     no_beta = no_beta_policy(tmp_path / "no_beta.pt")
-    assert resolve_variant(SHIPPED_LOCOMOTION_POLICY, None) == "bio"
-    assert resolve_variant(no_beta, None) == "no_beta"
-    assert resolve_variant(no_beta, "no_beta") == "no_beta"
+    assert load_for_evaluation(SHIPPED_LOCOMOTION_POLICY, None)[1] == "bio"
+    assert load_for_evaluation(no_beta, None)[1] == "no_beta"
+    assert load_for_evaluation(no_beta, "no_beta")[1] == "no_beta"
     with pytest.raises(ValueError, match="takes 57 inputs; variant 'bio' gives 69"):
-        resolve_variant(no_beta, "bio")
+        load_for_evaluation(no_beta, "bio")
     with pytest.raises(SystemExit):   # refused before any simulation
         evaluate_main(["locomotion", "--policy", str(no_beta), "--variant", "no_se", "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err

@@ -416,9 +416,9 @@ def test_a_nan_loss_stops_training_naming_it():
 
 
 def test_evaluate_reads_a_checkpoints_variant_from_its_run(tmp_path):
-    from lta_policies.evaluate import resolve_variant
+    from lta_policies.evaluate import load_for_evaluation
 
     assert train_main([*SMALL, "--iterations", "1", "--variant", "no_se", "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
-    assert resolve_variant(run / "model_0.pt", None) == "no_se"   # 69 inputs, as bio's: only the run says
-    assert resolve_variant(run / "actor.pt", None) == "no_se"
+    assert load_for_evaluation(run / "model_0.pt", None)[1] == "no_se"   # 69 inputs, as bio's: only the run says
+    assert load_for_evaluation(run / "actor.pt", None)[1] == "no_se"
