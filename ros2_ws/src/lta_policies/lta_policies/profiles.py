@@ -203,6 +203,25 @@ def summarise_ticks(rec: Replay, i: int, ticks: np.ndarray) -> dict:
     }
 
 
+# [m/s] Figure 4's commands above this are its top-speed third (mean 2.37 m/s), which trained
+# π_L have fallen short of; split there, cmd_err says how much of it is top speed.
+FAST_COMMAND = 2.0
+
+
+def error_split(v_actual: np.ndarray, v_cmd: np.ndarray) -> dict:
+    """Where cmd_err comes from, over ticks of body-frame [v_x, v_y, ω_z] (T, 3) reached and
+    commanded: the mean |x|, |y| and |yaw| errors, cmd_err at and below FAST_COMMAND, and the
+    mean planar speed reached where v_x,cmd > FAST_COMMAND (with the mean v_x,cmd there)."""
+    error = np.abs(v_actual - v_cmd)
+    fast = v_cmd[:, 0] > FAST_COMMAND
+    mean_or_nan = lambda x: float(x.mean()) if len(x) else float("nan")  # noqa: E731
+    return {"cmd_err_xyz": [float(e) for e in error.mean(axis=0)],
+            "cmd_err_fast": mean_or_nan(error[fast].sum(axis=1)),
+            "cmd_err_slow": mean_or_nan(error[~fast].sum(axis=1)),
+            "fast_speed": mean_or_nan(np.hypot(v_actual[fast, 0], v_actual[fast, 1])),
+            "fast_command": mean_or_nan(v_cmd[fast, 0])}
+
+
 def summarise(rec: Replay, i: int) -> dict:
     """The Figure 4 figures of robot i over its ticks before any fall."""
     live = rec.live()[i]
@@ -210,7 +229,8 @@ def summarise(rec: Replay, i: int) -> dict:
     fell_at = {"fell_at_s": float(rec.t[rec.fell_at[i]]) if fell else None}
     if not live.any():
         return {"falls": 1, **fell_at}
-    return {**summarise_ticks(rec, i, live), "falls": int(fell), **fell_at}
+    return {**summarise_ticks(rec, i, live), **error_split(rec.v_actual[i, live], rec.v_cmd[i, live]),
+            "falls": int(fell), **fell_at}
 
 
 # [m/s] bins of the commanded speed for Figure 4's CoT by speed (ours): CoT = P / (m g |v_cmd|)
@@ -234,7 +254,10 @@ def authors_figures(d: dict[str, np.ndarray]) -> dict:
     return {"cot": float(d["CoT"].mean()), "torque_saturation": float(d["musculoskeletal"].mean()),
             "external_work": float(d["MWE"].mean()), "contact_error_pct": float(d["stability"].mean()),
             "cmd_err": float(d["cmd_err"].mean()), "falls": int(d["failed"].max()),
-            "cot_by_speed": cot_by_speed(d["CoT"], np.hypot(d["vel_cmd_x"], d["vel_cmd_y"]))}
+            "cot_by_speed": cot_by_speed(d["CoT"], np.hypot(d["vel_cmd_x"], d["vel_cmd_y"])),
+            # their base_vel_* are body-frame: |x| + |y| + |yaw| of them is their cmd_err column
+            **error_split(np.stack([d["base_vel_x"], d["base_vel_y"], d["base_vel_yaw"]], axis=1),
+                          np.stack([d["vel_cmd_x"], d["vel_cmd_y"], d["vel_cmd_yaw"]], axis=1))}
 
 
 def authors_fig4(paper_data: Path) -> dict[str, dict]:
@@ -290,6 +313,16 @@ def format_fig4(result: dict) -> str:
         lines += ["", "The authors' files (their own units for CoT, τ_% and W_ext; contact error and cmd_err "
                   "compare):", "", head, "|---|---|---|---|---|---|---|"]
         lines += [row(label, r) for label, r in result["authors"].items()]
+    lines += ["", f"Where cmd_err comes from (v_x,cmd > {FAST_COMMAND:g} m/s is the top-speed third of the command):",
+              "", "| run | x / y / yaw error | cmd_err at v_x,cmd ≤ 2 | cmd_err at v_x,cmd > 2 | speed reached there (asked) |",
+              "|---|---|---|---|---|"]
+    split_rows = [(f"{terrain}: {label}", r) for terrain, runs in result["ours"].items() for label, r in runs.items()]
+    split_rows += [(f"authors: {label}", r) for label, r in result["authors"].items()]
+    for label, r in split_rows:
+        if "cmd_err_xyz" in r:
+            x, y, yaw = r["cmd_err_xyz"]
+            lines.append(f"| {label} | {x:.3f} / {y:.3f} / {yaw:.3f} | {r['cmd_err_slow']:.3f} | {r['cmd_err_fast']:.3f} | "
+                         f"{r['fast_speed']:.2f} ({r['fast_command']:.2f}) m/s |")
     return "\n".join(lines) + "\n"
 
 

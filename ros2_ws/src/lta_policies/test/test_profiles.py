@@ -40,6 +40,26 @@ def test_the_shipped_figure_4_command_is_the_authors():
         np.testing.assert_allclose(vx[1:], d["vel_cmd_x"], atol=1e-6)
 
 
+def test_error_split_of_hand_worked_ticks():
+    v_cmd = np.array([[2.5, 0.0, 0.0], [1.0, 0.0, 0.5]])
+    v = np.array([[2.0, 0.1, 0.0], [1.0, -0.2, 0.4]])
+    split = profiles.error_split(v, v_cmd)
+    np.testing.assert_allclose(split["cmd_err_xyz"], [0.25, 0.15, 0.05])
+    assert split["cmd_err_fast"] == pytest.approx(0.6) and split["cmd_err_slow"] == pytest.approx(0.3)
+    assert split["fast_speed"] == pytest.approx(np.hypot(2.0, 0.1)) and split["fast_command"] == 2.5
+    slow_only = profiles.error_split(v[1:], v_cmd[1:])
+    assert np.isnan(slow_only["cmd_err_fast"]) and np.isnan(slow_only["fast_speed"])
+
+
+def test_the_authors_figure_4_error_split_adds_up_to_their_cmd_err():
+    if not (profiles.PAPER_DATA / profiles.FIG4_FILES["pi_G, flat"]).is_file():
+        pytest.skip("the authors' files are not beside the repository")
+    for label, r in profiles.authors_fig4(profiles.PAPER_DATA).items():
+        assert sum(r["cmd_err_xyz"]) == pytest.approx(r["cmd_err"], abs=1e-3), label
+    pi_g = profiles.authors_fig4(profiles.PAPER_DATA)["pi_G, flat"]
+    assert pi_g["fast_command"] == pytest.approx(2.37, abs=0.01) and pi_g["fast_speed"] == pytest.approx(2.06, abs=0.01)
+
+
 def test_fig4_replay_figures_and_table(tmp_path):
     actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
     result = profiles.fig4(actor, "bio", seed=0, threads=1, terrains=("flat",), paper_data=tmp_path, seconds=2.0)
@@ -48,7 +68,7 @@ def test_fig4_replay_figures_and_table(tmp_path):
     rule = runs["froude rule"]
     assert rule["falls"] == 0 and rule["fell_at_s"] is None
     assert 0 < rule["cot"] < 10 and 0 < rule["torque_saturation"] < 1 and 0 <= rule["contact_error_pct"] <= 100
-    assert 0 < rule["cmd_err"] < 1.0
+    assert 0 < rule["cmd_err"] < 1.0 and sum(rule["cmd_err_xyz"]) == pytest.approx(rule["cmd_err"])
     text = profiles.format_fig4(result)
     assert "| flat: froude rule |" in text and "authors' files" not in text   # none in tmp_path
 
