@@ -83,6 +83,7 @@ EXPORT_FORMAT = "lta_actor/1"
 
 ENTROPY_COEF = 0.005   # π_L's PPO entropy bonus (ours; the table above)
 LEARNING_RATE = 5e-4   # Adam's, Supplementary Table 3
+MIN_STD = 0.2          # the action std's floor, Supplementary Table 3
 
 
 def ppo_runner_config(
@@ -98,7 +99,7 @@ def ppo_runner_config(
     lam: float = 0.95,
     num_learning_epochs: int = 4,
     num_mini_batches: int = 4,
-    min_std: float = 0.2,
+    min_std: float = MIN_STD,
     max_std: float = 1e6,
     init_std: float = 1.0,
     entropy_coef: float = ENTROPY_COEF,

@@ -52,7 +52,7 @@ from lta_bgs.scheduler import DEFAULT_STANCE_FEET, STANCE_FEET
 from lta_policies.commands import CommandConfig
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.observation import VARIANTS
-from lta_policies.ppo_config import (ENTROPY_COEF, LEARNING_RATE, export_actor, install_std_floor,
+from lta_policies.ppo_config import (ENTROPY_COEF, LEARNING_RATE, MIN_STD, export_actor, install_std_floor,
                                      ppo_runner_config)
 from lta_policies.recipes import DEFAULT_RECIPE, RECIPES
 from lta_policies.rewards import RewardWeights
@@ -88,7 +88,8 @@ DEFAULT_CRITIC_WARMUP = 50   # iterations; a fresh critic's values are noise bef
 
 def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_interval: int = 50,
                 learning_rate: float = LEARNING_RATE, experiment_name: str = "lta_locomotion_bio",
-                precision: str = "fp32", symmetry: bool = False, entropy_coef: float = ENTROPY_COEF):
+                precision: str = "fp32", symmetry: bool = False, entropy_coef: float = ENTROPY_COEF,
+                min_std: float = MIN_STD):
     """rsl_rl's OnPolicyRunner for ``env`` with LTA's PPO settings (ppo_config), its std floor, and
     Adam's foreach implementation (the same arithmetic, bit for bit, in fewer kernel calls).
 
@@ -104,7 +105,7 @@ def make_runner(env, *, steps: int, log_dir: str | None, device: str, save_inter
         raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
     cfg = ppo_runner_config(num_steps_per_env=steps, save_interval=save_interval, experiment_name=experiment_name,
                             init_std=INIT_STD, learning_rate=learning_rate,
-                            entropy_coef=entropy_coef)
+                            entropy_coef=entropy_coef, min_std=min_std)
     cfg["algorithm"]["use_mixed_precision"] = precision == "bf16"
     if symmetry:
         from lta_policies.symmetry import augment_with_mirror
@@ -205,6 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--entropy-coef", type=float, default=ENTROPY_COEF,
                         help="PPO's entropy bonus; lower it when the action std drifts up over a long "
                              f"fine-tuning (default: {ENTROPY_COEF})")
+    parser.add_argument("--min-std", type=float, default=MIN_STD,
+                        help=f"the floor of the action std (default: {MIN_STD:g}, Table 3). The deployed π_L acts "
+                             "without noise, so a last fine-tuning may lower it to train the policy that runs")
     parser.add_argument("--velocity-scale", type=float, default=RewardWeights().velocity_scale, metavar="M_S",
                         help="the velocity kernel's scale in r_vcmd = psi(||v - v_cmd||^2 / scale^2) [m/s]: errors "
                              "well below it are hardly paid (psi is flat to the 4th power); lower it to pay for "
@@ -394,6 +398,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--flat-share must lie in [0, 1), got {args.flat_share}")
     if not (math.isfinite(args.entropy_coef) and args.entropy_coef >= 0.0):
         parser.error(f"--entropy-coef must be a finite number >= 0, got {args.entropy_coef}")
+    if not (math.isfinite(args.min_std) and 0.0 < args.min_std <= INIT_STD):
+        parser.error(f"--min-std must lie in (0, {INIT_STD:g}] (the initial std), got {args.min_std}")
     if args.resume and args.init_from:
         parser.error("--resume and --init-from exclude each other")
     if args.init_from and not args.init_from.is_file():
@@ -451,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
     runner = make_runner(env, steps=args.steps, log_dir=str(run_dir) if lead else None, device=device,
                          save_interval=args.save_interval, learning_rate=args.learning_rate,
                          experiment_name=f"lta_{args.policy}_{args.variant}", precision=args.precision,
-                         symmetry=args.symmetry, entropy_coef=args.entropy_coef)
+                         symmetry=args.symmetry, entropy_coef=args.entropy_coef, min_std=args.min_std)
     save_with_curricula(runner, env)
     start_iteration = 0
     if checkpoint is not None:
@@ -485,7 +491,7 @@ def main(argv: list[str] | None = None) -> int:
         "init_from": str(args.init_from) if args.init_from else None, "recipe": args.recipe,
         "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
-        "entropy_coef": args.entropy_coef, "velocity_scale": args.velocity_scale,
+        "entropy_coef": args.entropy_coef, "min_std": args.min_std, "velocity_scale": args.velocity_scale,
         "velocity_linear": args.velocity_linear,
         "flat_share": args.flat_share, "rough_speed_limit": args.rough_speed_limit,
         "zero_speed_share": commands.zero_speed_share,

@@ -38,6 +38,23 @@ def test_entropy_coefficient_reaches_ppo_and_the_provenance(tmp_path, capsys):
     assert "--entropy-coef must be a finite number >= 0" in capsys.readouterr().err
 
 
+def test_the_std_floor_reaches_ppo_and_the_provenance(tmp_path, capsys):
+    env = LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1))
+    runner = make_runner(env, steps=8, log_dir=None, device="cpu", min_std=0.05)
+    dist = runner.alg.get_policy().distribution
+    with torch.no_grad():
+        dist.std_param.fill_(0.01)
+    runner.alg.optimizer.step()   # the floor's hook runs after every step
+    assert torch.allclose(dist.std_param, torch.full_like(dist.std_param, 0.05))
+    assert train_main([*SMALL, "--iterations", "1", "--min-std", "0.1", "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert json.loads((run / "provenance.json").read_text())["sessions"][0]["min_std"] == 0.1
+    for bad in ("0", "0.9", "nan"):
+        with pytest.raises(SystemExit):
+            train_main([*SMALL, "--iterations", "1", "--min-std", bad, "--runs-dir", str(tmp_path)])
+        assert "--min-std must lie in (0, 0.5]" in capsys.readouterr().err
+
+
 def test_velocity_scale_and_slope_reach_the_reward_and_the_provenance(tmp_path, capsys):
     assert train_main([*SMALL, "--iterations", "1", "--velocity-scale", "0.25", "--velocity-linear", "0.2",
                        "--runs-dir", str(tmp_path)]) == 0
