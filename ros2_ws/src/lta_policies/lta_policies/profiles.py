@@ -210,11 +210,15 @@ FAST_COMMAND = 2.0
 
 def error_split(v_actual: np.ndarray, v_cmd: np.ndarray) -> dict:
     """Where cmd_err comes from, over ticks of body-frame [v_x, v_y, ω_z] (T, 3) reached and
-    commanded: the mean |x|, |y| and |yaw| errors, cmd_err at and below FAST_COMMAND, and the
-    mean planar speed reached where v_x,cmd > FAST_COMMAND (with the mean v_x,cmd there)."""
+    commanded: the mean |x|, |y| and |yaw| errors, cmd_err over the ticks with v_x,cmd above
+    FAST_COMMAND and over the others, and the mean planar speed reached where v_x,cmd is above it
+    (with the mean v_x,cmd there); NaN where no tick is."""
     error = np.abs(v_actual - v_cmd)
     fast = v_cmd[:, 0] > FAST_COMMAND
-    mean_or_nan = lambda x: float(x.mean()) if len(x) else float("nan")  # noqa: E731
+
+    def mean_or_nan(x: np.ndarray) -> float:
+        return float(x.mean()) if len(x) else float("nan")
+
     return {"cmd_err_xyz": [float(e) for e in error.mean(axis=0)],
             "cmd_err_fast": mean_or_nan(error[fast].sum(axis=1)),
             "cmd_err_slow": mean_or_nan(error[~fast].sum(axis=1)),
@@ -313,9 +317,10 @@ def format_fig4(result: dict) -> str:
         lines += ["", "The authors' files (their own units for CoT, τ_% and W_ext; contact error and cmd_err "
                   "compare):", "", head, "|---|---|---|---|---|---|---|"]
         lines += [row(label, r) for label, r in result["authors"].items()]
-    lines += ["", f"Where cmd_err comes from (v_x,cmd > {FAST_COMMAND:g} m/s is the top-speed third of the command):",
-              "", "| run | x / y / yaw error | cmd_err at v_x,cmd ≤ 2 | cmd_err at v_x,cmd > 2 | speed reached there (asked) |",
-              "|---|---|---|---|---|"]
+    fast = f"{FAST_COMMAND:g}"
+    lines += ["", f"Where cmd_err comes from (v_x,cmd > {fast} m/s is the top-speed third of the command):",
+              "", f"| run | x / y / yaw error | cmd_err at v_x,cmd ≤ {fast} | cmd_err at v_x,cmd > {fast} | "
+              "speed reached there (asked) |", "|---|---|---|---|---|"]
     split_rows = [(f"{terrain}: {label}", r) for terrain, runs in result["ours"].items() for label, r in runs.items()]
     split_rows += [(f"authors: {label}", r) for label, r in result["authors"].items()]
     for label, r in split_rows:
