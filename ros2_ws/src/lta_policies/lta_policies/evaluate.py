@@ -88,7 +88,8 @@ def load_for_evaluation(path: Path, given: str | None) -> tuple[torch.nn.Module,
 
 
 def evaluate(actor: torch.nn.Module, variant: str, robots_per_gait: int, seconds: float, seed: int,
-             threads: int) -> dict:
+             threads: int, *, source: Path) -> dict:
+    """The gaits protocol of ``actor``, loaded from ``source`` (recorded in the result)."""
     n = robots_per_gait * NUM_GAITS
     env = LocomotionEnv(LocomotionEnvConfig(num_envs=n, variant=variant, threads=threads, seed=seed,
                                             episode_seconds=seconds + 1.0, stance_feet=actor.stance_feet,
@@ -126,7 +127,7 @@ def evaluate(actor: torch.nn.Module, variant: str, robots_per_gait: int, seconds
         return float(sums[key][mask].sum() / max(sums[denominator][mask].sum(), 1))
 
     minutes = robots_per_gait * seconds / 60.0
-    result = {"actor": str(actor_path), "variant": variant, "seconds": seconds, "seed": seed,
+    result = {"actor": str(source), "variant": variant, "seconds": seconds, "seed": seed,
               "robots_per_gait": robots_per_gait, "gaits": {}}
     for g in range(NUM_GAITS):
         result["gaits"][NAMES[g]] = {
@@ -269,7 +270,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(str(error))
     if args.protocol in ("fig3b", "fig4", "sideways", "stops", "fig3c", "scripts"):
         return run_profile(args, actor, names)
-    result = evaluate(actor, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads)
+    result = evaluate(actor, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads,
+                      source=args.policy)
     print(format_result(result))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))

@@ -36,7 +36,7 @@ from lta_policies import DATA_DIR
 from lta_policies.commands import AUTO, Step, froude_gaits, load_script, step_at
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.fig3a import DEPLOYED_STATE, MOVING_GAITS, NOMINAL, TERRAINS
-from lta_policies.metrics import TickMetrics, contact_error, torque_saturation
+from lta_policies.metrics import TickMetrics
 from lta_core import constants as C
 
 PAPER_DATA = Path(__file__).resolve().parents[4].parent / "shared" / "paper_data"

@@ -178,7 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     weights = args.out_dir / f"{args.name}.pt"
     export_actor(blob, weights, variant=env_cfg["variant"], stance_feet=env_cfg.get("stance_feet", DEFAULT_STANCE_FEET))
     actor = actor_from_file(weights)   # the file just written, as a user will load it
-    result = evaluate(actor, env_cfg["variant"], args.robots_per_gait, args.seconds, seed=123, threads=args.threads)
+    result = evaluate(actor, env_cfg["variant"], args.robots_per_gait, args.seconds, seed=123, threads=args.threads,
+                      source=weights)
     print(format_result(result))
     fig3a = None
     if args.fig3a:
