@@ -164,7 +164,8 @@ def locomotion_reward(step: StepRecord, cfg: LocomotionEnvConfig,
     v_planar = np.concatenate([truth.base_linear_velocity_body[:, :2], truth.base_angular_velocity[:, 2:3]], axis=1)
     terms = {
         "efficiency": rewards.efficiency(step.jerk, sensor.tau, step.action, step.last_action, w),
-        "velocity": rewards.velocity_tracking(v_planar, step.v_cmd, w.velocity_scale, w.velocity_linear),
+        "velocity": rewards.velocity_tracking(v_planar, step.v_cmd, w.velocity_scale, w.velocity_linear,
+                                              w.velocity_linear_norm),
         "gait": rewards.gait_tracking(truth.foot_contact, ref.contact_ref, feet_in_yaw_frame(truth), feet_ref,
                                       w.swing_height_scale, w.swing_height_floor),
         "stability": rewards.stability(

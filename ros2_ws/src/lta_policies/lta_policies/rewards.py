@@ -36,6 +36,11 @@ class RewardWeights:
     # π_L that fell 1 m/s short of 2.5 m/s had no gradient back to speed (session 10); the slope
     # pays every error, small and large.
     velocity_linear: float = 0.0
+    # Ours: the norm of that slope, 2 (Euclidean) or 1 (|e_x| + |e_y| + |e_yaw|, the sum cmd_err
+    # measures). Under the 2-norm an axis whose error is small beside another's is hardly paid
+    # (d||e||/de_y = e_y / ||e||): π_L turned with a 0.13 m/s outward slip in Figure 4 where the x
+    # error was 0.3 (session 18); the 1-norm pays each axis its own slope.
+    velocity_linear_norm: int = 2
     # Ours: paid once on a fall. Early in training every term but r_vcmd is a penalty, so
     # without it ending an episode by falling would pay; at 20 the sharper velocity kernel
     # bought speed with falls (Figure 3a flat: 15-29 falls), hence several episodes' return.
@@ -58,12 +63,15 @@ def efficiency(jerk: np.ndarray, tau: np.ndarray, action: np.ndarray, last_actio
             + w.action_rate_scale * np.linalg.norm(action - last_action, axis=-1))
 
 
-def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray, scale: float = 1.0, linear: float = 0.0) -> np.ndarray:
-    """r_vcmd = psi(||v_B - v_cmd||^2 / scale^2) - linear ||v_B - v_cmd||, v = [v_x, v_y, omega_z]
-    (eq. veltrackrew; scale and the linear slope ours)."""
+def velocity_tracking(v_planar: np.ndarray, v_cmd: np.ndarray, scale: float = 1.0, linear: float = 0.0,
+                      linear_norm: int = 2) -> np.ndarray:
+    """r_vcmd = psi(||v_B - v_cmd||^2 / scale^2) - linear ||v_B - v_cmd||_p, v = [v_x, v_y, omega_z]
+    (eq. veltrackrew; scale, the linear slope and its norm p = ``linear_norm`` ours)."""
+    if linear_norm not in (1, 2):
+        raise ValueError(f"linear_norm must be 1 or 2, got {linear_norm}")
     error = v_planar - v_cmd
     r_vcmd = psi(np.square(error / scale).sum(-1))
-    return r_vcmd - linear * np.linalg.norm(error, axis=-1) if linear else r_vcmd
+    return r_vcmd - linear * np.linalg.norm(error, ord=linear_norm, axis=-1) if linear else r_vcmd
 
 
 def gait_tracking(contact: np.ndarray, contact_ref: np.ndarray, feet: np.ndarray, feet_ref: np.ndarray,

@@ -217,6 +217,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="subtract W x ||v - v_cmd|| from r_vcmd (ours): a gradient at every velocity error, "
                              "where the kernel is flat near zero and beyond ~0.8 m/s off (default: "
                              f"{RewardWeights().velocity_linear}, the paper's r_vcmd)")
+    parser.add_argument("--velocity-linear-norm", type=int, choices=(1, 2), default=RewardWeights().velocity_linear_norm,
+                        help="the norm of --velocity-linear's error: 2, Euclidean, or 1, |e_x| + |e_y| + |e_yaw| "
+                             "(the sum cmd_err measures), which pays a small error on one axis beside a large one "
+                             f"on another (default: {RewardWeights().velocity_linear_norm})")
     parser.add_argument("--swing-height-scale", type=float, metavar="M",
                         help="add the feet's height error divided by M [m], squared, to r_f (ours), so that a "
                              "swing foot left on the ground costs more than its contact mismatch (default: off, "
@@ -449,6 +453,7 @@ def main(argv: list[str] | None = None) -> int:
                                   seed=seed, device=device, terrain=terrain, commands=commands,
                                   weights=RewardWeights(velocity_scale=args.velocity_scale,
                                                         velocity_linear=args.velocity_linear,
+                                                        velocity_linear_norm=args.velocity_linear_norm,
                                                         swing_height_scale=args.swing_height_scale,
                                                         swing_height_floor=args.swing_height_floor),
                                   flat_share=args.flat_share, rough_speed_limit=args.rough_speed_limit,
@@ -492,7 +497,7 @@ def main(argv: list[str] | None = None) -> int:
         "critic_warmup": warmup, "device": device, "threads": args.threads, "world_size": world,
         "learning_rate": args.learning_rate, "precision": args.precision, "symmetry": args.symmetry,
         "entropy_coef": args.entropy_coef, "min_std": args.min_std, "velocity_scale": args.velocity_scale,
-        "velocity_linear": args.velocity_linear,
+        "velocity_linear": args.velocity_linear, "velocity_linear_norm": args.velocity_linear_norm,
         "flat_share": args.flat_share, "rough_speed_limit": args.rough_speed_limit,
         "zero_speed_share": commands.zero_speed_share,
         "fast_share": commands.fast_share, "backward_fraction": commands.backward_fraction,

@@ -158,6 +158,13 @@ def test_velocity_tracking_by_hand():
     # The linear slope (ours) pays every error: 0.4 and 0.3 off, at 0.5 per m/s.
     np.testing.assert_allclose(rewards.velocity_tracking(v, cmd, 2.0, 0.5),
                                [0.9984000 - 0.2, 1 - np.tanh(0.0225**2) - 0.15], rtol=1e-7)
+    # Its 1-norm pays each axis apart: e = (0.3, 0.4, 0) is 0.5 off in the 2-norm and 0.7 in the 1-norm.
+    slipping, straight = np.array([[1.3, 0.4, 0.5]]), np.array([[1.0, 0.0, 0.5]])
+    kernel = rewards.velocity_tracking(slipping, straight)
+    np.testing.assert_allclose(rewards.velocity_tracking(slipping, straight, 1.0, 1.0), kernel - 0.5, rtol=1e-7)
+    np.testing.assert_allclose(rewards.velocity_tracking(slipping, straight, 1.0, 1.0, 1), kernel - 0.7, rtol=1e-7)
+    with pytest.raises(ValueError, match="linear_norm must be 1 or 2"):
+        rewards.velocity_tracking(slipping, straight, 1.0, 1.0, 3)
     far = rewards.velocity_tracking(np.array([[0.7, 0.0, 0.0], [1.5, 0.0, 0.0]]), np.array([[2.5, 0.0, 0.0]] * 2),
                                     0.4, 0.1)
     assert far[1] - far[0] == pytest.approx(0.08)   # 1.8 and 1.0 m/s short: the kernel is 0 for both

@@ -57,12 +57,17 @@ def test_the_std_floor_reaches_ppo_and_the_provenance(tmp_path, capsys):
 
 def test_velocity_scale_and_slope_reach_the_reward_and_the_provenance(tmp_path, capsys):
     assert train_main([*SMALL, "--iterations", "1", "--velocity-scale", "0.25", "--velocity-linear", "0.2",
-                       "--runs-dir", str(tmp_path)]) == 0
+                       "--velocity-linear-norm", "1", "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
     session = json.loads((run / "provenance.json").read_text())["sessions"][0]
     assert session["velocity_scale"] == 0.25 and session["velocity_linear"] == 0.2
+    assert session["velocity_linear_norm"] == 1
     weights = json.loads((run / "config.json").read_text())["env"]["weights"]
     assert weights["velocity_scale"] == 0.25 and weights["velocity_linear"] == 0.2
+    assert weights["velocity_linear_norm"] == 1
+    with pytest.raises(SystemExit):
+        train_main([*SMALL, "--iterations", "1", "--velocity-linear-norm", "3", "--runs-dir", str(tmp_path)])
+    assert "invalid choice: 3" in capsys.readouterr().err
     for flag, bad, bound in (("--velocity-scale", "0", "> 0"), ("--velocity-scale", "nan", "> 0"),
                              ("--velocity-linear", "-0.1", ">= 0"), ("--velocity-linear", "inf", ">= 0")):
         with pytest.raises(SystemExit):
