@@ -30,7 +30,7 @@ import numpy as np
 from lta_bgs.gaits import NAMES
 from lta_estimator.estimator import TRUTH
 from lta_core import constants as C
-from lta_policies import fig3a, fig3b, profiles
+from lta_policies import fig3a, fig3b, metrics, profiles
 from lta_policies.observation import VARIANTS, observation_dim
 from lta_policies.policy_file import file_sha256, load_policy, policy_variant
 from lta_policies.recipes import read_record
@@ -233,7 +233,7 @@ def plot_fig3b(recs: dict[str, dict[str, Replay]], out_png: Path) -> None:
         for v, by_terrain in recs.items():
             rec = by_terrain[terrain]
             live = fig3b.before_fall(rec.fell_at, len(rec.t))
-            series = (fig3b.tick_cmd_err(rec.v_actual, rec.v_cmd), 100 * rec.contact_error,
+            series = (metrics.cmd_err(rec.v_actual, rec.v_cmd), 100 * rec.contact_error,
                       fig3a.orientation_err(rec.base_rate))
             for ax, s in zip(error_axes, series):
                 ax.plot(rec.t, fig3b.moving_mean(fig3b.live_mean(s, live), window), color=COLOURS[v], lw=1,

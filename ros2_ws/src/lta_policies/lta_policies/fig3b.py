@@ -18,6 +18,7 @@ import numpy as np
 
 from lta_bgs.gaits import NAMES
 from lta_core import constants as C
+from lta_policies import metrics
 from lta_policies.fig3a import MOVING_GAITS, REPEATS, WARMUP_S, orientation_err
 from lta_policies.profiles import Replay, ReplayCommands, replay
 
@@ -50,11 +51,6 @@ def replay_commands(seconds: float, robots: int) -> ReplayCommands:
     v_cmd, gait = command_at(times)
     return ReplayCommands(times, np.broadcast_to(v_cmd, (robots, *v_cmd.shape)),
                           np.broadcast_to(gait, (robots, len(gait))))
-
-
-def tick_cmd_err(v_actual: np.ndarray, v_cmd: np.ndarray) -> np.ndarray:
-    """Figure 3a's cmd_err of a tick, |v_x| + |v_y| + |ω_z| errors, from (..., 3) [v_x, v_y, ω_z] each."""
-    return np.abs(v_actual - v_cmd).sum(axis=-1)
 
 
 def before_fall(fell_at: np.ndarray, ticks: int) -> np.ndarray:
@@ -126,7 +122,7 @@ def replays(actor, variant: str, seed: int, threads: int, terrains=TERRAINS, sec
 
 def summaries(recs: dict[str, Replay]) -> dict[str, dict]:
     """``summarise`` per terrain, with the orientation error (Figure 3a's ω_B^err, per tick)."""
-    return {terrain: summarise(rec.t, tick_cmd_err(rec.v_actual, rec.v_cmd), 100 * rec.contact_error,
+    return {terrain: summarise(rec.t, metrics.cmd_err(rec.v_actual, rec.v_cmd), 100 * rec.contact_error,
                                rec.in_transition, rec.fell_at, orientation_err(rec.base_rate))
             for terrain, rec in recs.items()}
 
@@ -156,7 +152,7 @@ def write_csv(recs: dict[str, Replay], path: Path) -> None:
         writer = csv.writer(f)
         writer.writerow(CSV_COLUMNS)
         for terrain, rec in recs.items():
-            cmd_err = tick_cmd_err(rec.v_actual, rec.v_cmd)
+            cmd_err = metrics.cmd_err(rec.v_actual, rec.v_cmd)
             for i in range(len(rec.fell_at)):
                 for k in range(min(rec.fell_at[i] + 1, len(rec.t))):
                     v, c = rec.v_actual[i, k], rec.v_cmd[i, k]
@@ -203,7 +199,7 @@ def plot(recs: dict[str, Replay], out_png: Path) -> None:
         for axis, label, colour in ((0, "v_x", "C0"), (2, "ω_z", "C1")):
             tracking.plot(rec.t, v_cmd[:, axis], "--", color=colour, lw=1, label=f"{label} cmd")
             tracking.plot(rec.t, live_mean(rec.v_actual[..., axis], live), color=colour, lw=1, label=label)
-        for ax, series in ((err_ax, tick_cmd_err(rec.v_actual, rec.v_cmd)), (contact_ax, 100 * rec.contact_error)):
+        for ax, series in ((err_ax, metrics.cmd_err(rec.v_actual, rec.v_cmd)), (contact_ax, 100 * rec.contact_error)):
             mean = live_mean(series, live)
             ax.plot(rec.t, mean, color="0.75", lw=0.5)
             ax.plot(rec.t, moving_mean(mean, window), color="k", lw=1)

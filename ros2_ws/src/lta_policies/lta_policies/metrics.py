@@ -49,6 +49,16 @@ def velocity_error(v_body: np.ndarray, omega_z: np.ndarray, v_cmd: np.ndarray) -
     return np.linalg.norm(actual - v_cmd, axis=-1)
 
 
+def axis_errors(v_actual: np.ndarray, v_cmd: np.ndarray) -> np.ndarray:
+    """|v - v_cmd| of each of [v_x, v_y, ω_z], (..., 3): Figure 3a's x, y and yaw velocity errors."""
+    return np.abs(v_actual - v_cmd)
+
+
+def cmd_err(v_actual: np.ndarray, v_cmd: np.ndarray) -> np.ndarray:
+    """Figure 3a's cmd_err, the sum of the x, y and yaw velocity errors, from (..., 3) [v_x, v_y, ω_z]."""
+    return axis_errors(v_actual, v_cmd).sum(axis=-1)
+
+
 def stability_error(gravity_body: np.ndarray) -> np.ndarray:
     """‖α R_B − α R_B^des‖ for a level desired base: the world z axis seen from the body, minus upright."""
     return np.linalg.norm(gravity_body - UPRIGHT, axis=-1)

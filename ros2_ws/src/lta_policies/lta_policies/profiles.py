@@ -36,7 +36,7 @@ from lta_policies import DATA_DIR
 from lta_policies.commands import AUTO, Step, froude_gaits, load_script, step_at
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 from lta_policies.fig3a import DEPLOYED_STATE, MOVING_GAITS, NOMINAL, TERRAINS
-from lta_policies.metrics import TickMetrics
+from lta_policies.metrics import TickMetrics, axis_errors
 from lta_core import constants as C
 
 PAPER_DATA = Path(__file__).resolve().parents[4].parent / "shared" / "paper_data"
@@ -192,7 +192,7 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
 def summarise_ticks(rec: Replay, i: int, ticks: np.ndarray) -> dict:
     """The Figure 4 figures of robot i over the ticks ``ticks`` (T,) bool, at least one: the means
     of CoT (where defined), τ_%, W_ext and contact error, and cmd_err (|x| + |y| + |yaw| mean errors)."""
-    err = np.abs(rec.v_actual[i, ticks] - rec.v_cmd[i, ticks]).mean(axis=0)
+    err = axis_errors(rec.v_actual[i, ticks], rec.v_cmd[i, ticks]).mean(axis=0)
     cot = rec.cot[i, ticks]
     return {
         "cot": float(np.nanmean(cot)) if np.isfinite(cot).any() else float("nan"),
@@ -213,7 +213,7 @@ def error_split(v_actual: np.ndarray, v_cmd: np.ndarray) -> dict:
     commanded: the mean |x|, |y| and |yaw| errors, cmd_err over the ticks with v_x,cmd above
     FAST_COMMAND and over the others, and the mean planar speed reached where v_x,cmd is above it
     (with the mean v_x,cmd there); NaN where no tick is."""
-    error = np.abs(v_actual - v_cmd)
+    error = axis_errors(v_actual, v_cmd)
     fast = v_cmd[:, 0] > FAST_COMMAND
 
     def mean_or_nan(x: np.ndarray) -> float:

@@ -62,10 +62,6 @@ def test_replay_commands_take_a_gait_per_sample_and_the_rule_where_it_is_auto():
         ReplayCommands(times, series, np.array([[BOUND, AUTO, TROT], [HOP, PRONK, TROT]]))
 
 
-def test_tick_cmd_err_sums_the_absolute_errors():
-    assert fig3b.tick_cmd_err(np.array([0.4, 0.1, -0.2]), np.array([0.5, 0.0, 0.3])) == pytest.approx(0.7)
-
-
 def test_summary_counts_each_fall_once_and_averages_only_live_ticks():
     t = WARMUP_S + np.array([-0.5, 0.0, 0.5, 1.0, 1.5])     # the first tick is warm-up
     cmd_err = np.array([[9.0, 1, 2, 3, 4],

@@ -55,6 +55,12 @@ def test_torque_saturation_contact_and_stability_errors():
     np.testing.assert_allclose(metrics.stability_error(tilted), [0.0, 2 * np.sin(0.05), 2 * np.sin(0.2)])
 
 
+def test_cmd_err_sums_the_absolute_error_of_each_axis():
+    v, cmd = np.array([[0.4, 0.1, -0.2], [1.0, 0.0, 0.0]]), np.array([[0.5, 0.0, 0.3], [1.0, -0.2, 0.0]])
+    np.testing.assert_allclose(metrics.axis_errors(v, cmd), [[0.1, 0.1, 0.5], [0.0, 0.2, 0.0]])
+    np.testing.assert_allclose(metrics.cmd_err(v, cmd), [0.7, 0.2])
+
+
 def test_velocity_error_uses_vx_vy_and_the_yaw_rate():
     v_body = np.array([[0.5, 0.1, -0.3], [1.0, 0.0, 0.7]])   # v_z is not tracked
     omega_z = np.array([0.2, -0.5])
