@@ -155,7 +155,12 @@ def summary(rows: list[dict]) -> dict[str, dict]:
 
 
 def format_tables(rows: list[dict], gait_tables: dict, variant: str) -> str:
-    lines = [f"### Figure 3a protocol, π_L {variant} (ours) vs the paper's π_L^bio", "",
+    # The paper column is bio's; the authors' own file of each ablation is ablations.py's to compare.
+    heading = f"### Figure 3a protocol, π_L {variant} (ours) vs the paper's π_L^bio"
+    if variant != "bio":
+        heading += (f" (not the paper's π_L {variant}: `python -m lta_policies.ablations` sets each ablation "
+                    "beside the authors' own file for it)")
+    lines = [heading, "",
              "| terrain | falls (ours / paper) | mean cmd_err (ours / paper) | mean contact error % (ours / paper) |",
              "|---|---|---|---|"]
     for name, t in summary(rows).items():

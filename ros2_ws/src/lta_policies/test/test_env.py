@@ -131,7 +131,7 @@ def test_smoke_training_writes_checkpoints_and_deployable_weights(tmp_path):
 
 
 def test_fig3a_protocol_writes_the_papers_columns(tmp_path):
-    from lta_policies.fig3a import COLUMNS, run_protocol
+    from lta_policies.fig3a import COLUMNS, format_tables, run_protocol
 
     actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
     markdown, returned = run_protocol(actor, "bio", tmp_path, threads=1, terrains=(0, 2), grid=((0.5,), (0.0, 0.4), 1))
@@ -143,6 +143,9 @@ def test_fig3a_protocol_writes_the_papers_columns(tmp_path):
         assert float(r["cmd_err"]) == pytest.approx(sum(errors))
         assert 0.0 <= float(r["cont_err"]) <= 100.0
     assert "| flat |" in markdown and "| h2 |" in markdown and "| bound |" in markdown
+    assert markdown.splitlines()[0].endswith("vs the paper's π_L^bio")
+    ablation_heading = format_tables(returned, {}, "no_beta").splitlines()[0]
+    assert "π_L no_beta (ours) vs the paper's π_L^bio (not the paper's π_L no_beta" in ablation_heading
 
 
 def test_random_commands_ask_for_standing_still_and_switch_gaits_within_the_period():
