@@ -158,7 +158,7 @@ class StepRecord:
 def locomotion_reward(step: StepRecord, cfg: LocomotionEnvConfig,
                       dt: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """r_L of one tick (Methods "Locomotion Policy") from its record and the config's weights;
-    returns the reward and its terms, with the unweighted contact and velocity errors."""
+    returns the reward and its terms, with the unweighted contact, velocity and y velocity errors."""
     w, truth, ref, sensor = cfg.weights, step.truth, step.reference, step.sensor
     feet_ref = np.stack([ref.p_x, ref.p_y, ref.p_z], axis=-1)
     v_planar = np.concatenate([truth.base_linear_velocity_body[:, :2], truth.base_angular_velocity[:, 2:3]], axis=1)
@@ -178,6 +178,8 @@ def locomotion_reward(step: StepRecord, cfg: LocomotionEnvConfig,
     terms["contact_error"] = contact_error(truth.foot_contact, ref.contact_ref)
     terms["velocity_error"] = velocity_error(truth.base_linear_velocity_body, truth.base_angular_velocity[:, 2],
                                              step.v_cmd)
+    # Logged apart: the y error (the slip while turning) is Figure 4's largest gap to the paper.
+    terms["lateral_error"] = np.abs(truth.base_linear_velocity_body[:, 1] - step.v_cmd[:, 1])
     return reward, terms
 
 

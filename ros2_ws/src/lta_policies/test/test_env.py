@@ -230,6 +230,15 @@ def test_the_step_record_keeps_a_fall_as_it_ended_and_the_reward_is_a_function_o
     assert (paid["gait"] > plain["gait"]).all()
     for term in ("efficiency", "velocity", "stability"):
         np.testing.assert_array_equal(paid[term], plain[term])
+    # The velocity slope in its 1-norm, |e_x| + |e_y| + |e_yaw|, reaches r_vcmd alone; the y error is logged.
+    truth = record.truth
+    v_planar = np.concatenate([truth.base_linear_velocity_body[:, :2], truth.base_angular_velocity[:, 2:3]], axis=1)
+    axis_sum = np.abs(v_planar - record.v_cmd).sum(-1)
+    sloped = dataclasses.replace(cfg, weights=dataclasses.replace(cfg.weights, velocity_linear=0.5,
+                                                                    velocity_linear_norm=1))
+    _, paid = locomotion_reward(record, sloped, env.dt)
+    np.testing.assert_allclose(plain["velocity"] - paid["velocity"], 0.5 * axis_sum, rtol=1e-6)
+    np.testing.assert_allclose(plain["lateral_error"], np.abs(v_planar[:, 1] - record.v_cmd[:, 1]))
     # With a floor, the env passes it on (gait_tracking's floor: test_rewards).
     floored = dataclasses.replace(scaled, weights=dataclasses.replace(scaled.weights, swing_height_floor=0.04))
     _, paid = locomotion_reward(record, floored, env.dt)
