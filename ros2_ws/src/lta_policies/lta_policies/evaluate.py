@@ -1,7 +1,7 @@
 """Evaluate a trained π_L, or π_G, in the training env (batched, estimator in the loop, no ROS).
 
     python -m lta_policies.evaluate locomotion --policy PATH
-        [--protocol fig3a|fig3b|gaits|fig4|sideways|stops|fig3c|scripts] [--variant V] [--out DIR]
+        [--protocol fig3a|fig3b|gaits|fig4|sideways|turns|stops|fig3c|scripts] [--variant V] [--out DIR]
         [--seed S] [--threads N] [--terrains T1,T2] [--script FILE ...] [--runs N]
     python -m lta_policies.evaluate gait --protocol fig4|fig5 [--policy [NAME=]PI_G.pt ...] ...
         (π_G: the paper's Figures 4 and 5, lta_policies.evaluate_gait; its options:
@@ -21,9 +21,10 @@ mean velocity error ||v - v_cmd|| over (v_x, v_y, ω_z), forward-velocity error,
 robot-minute; and the estimator's accuracy on these walking robots (velocity RMSE, height RMSE,
 tilt error, contact accuracy), the figures the estimator issue asks to re-run with a policy.
 
-``fig4``, ``sideways``, ``stops``, ``fig3c``: command profiles replayed (lta_policies.profiles):
-the paper's Figure 4 command with each gait held and with the froude rule on flat and h2; trot
-sideways at ±0.2 and ±0.4 m/s; stops from 1.0, 1.5 and 2.5 m/s; Figure 3c's trot over 0.05 m
+``fig4``, ``sideways``, ``turns``, ``stops``, ``fig3c``: command profiles replayed
+(lta_policies.profiles): the paper's Figure 4 command with each gait held and with the froude
+rule on flat and h2; trot sideways at ±0.2 and ±0.4 m/s; trot and run turning at ±0.8 rad/s (the
+outward slip); stops from 1.0, 1.5 and 2.5 m/s; Figure 3c's trot over 0.05 m
 bars. Each prints a markdown table (written to --out too, with a JSON; fig3c also a plot).
 
 ``scripts``: command scripts in the ROS stack's format (default: its demo and its profiles:
@@ -195,8 +196,9 @@ def run_profile(args, actor: torch.nn.Module, terrains: tuple[str, ...]) -> int:
     else:
         side = profiles.sideways(actor, args.variant, args.seed, args.threads) if args.protocol == "sideways" else {}
         stop = profiles.stops(actor, args.variant, args.seed, args.threads) if args.protocol == "stops" else {}
-        result = {"sideways": side, "stops": stop}
-        text = profiles.format_profiles(side, stop)
+        turn = profiles.turns(actor, args.variant, args.seed, args.threads) if args.protocol == "turns" else {}
+        result = {"sideways": side, "stops": stop, "turns": turn}
+        text = profiles.format_profiles(side, stop, turn)
     print(text)
     (args.out / f"{name}.md").write_text(text)
     (args.out / f"{name}.json").write_text(json.dumps({"policy": str(args.policy), "seed": args.seed, **result},
@@ -217,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="which policy: locomotion = π_L; gait = π_G (its own options: evaluate gait --help)")
     parser.add_argument("--policy", type=Path, required=True,
                         help="deployment weights (e.g. lta_policies/data/pi_L_bio.pt) or a model_<it>.pt checkpoint")
-    parser.add_argument("--protocol", choices=["fig3a", "fig3b", "gaits", "fig4", "sideways", "stops", "fig3c", "scripts"],
+    parser.add_argument("--protocol", choices=["fig3a", "fig3b", "gaits", "fig4", "sideways", "turns", "stops", "fig3c", "scripts"],
                         default="fig3a", help="default: fig3a")
     parser.add_argument("--out", type=Path, default=Path("runs/eval"),
                         help="where the tables (CSV, markdown, JSON) and plots go (default: runs/eval)")
@@ -268,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
             args.script = script_paths(args.script)
         except (ValueError, FileNotFoundError) as error:
             parser.error(str(error))
-    if args.protocol in ("fig3b", "fig4", "sideways", "stops", "fig3c", "scripts"):
+    if args.protocol in ("fig3b", "fig4", "sideways", "turns", "stops", "fig3c", "scripts"):
         return run_profile(args, actor, names)
     result = evaluate(actor, args.variant, args.robots_per_gait, args.seconds, args.seed, args.threads,
                       source=args.policy)

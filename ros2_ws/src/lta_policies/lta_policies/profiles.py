@@ -7,6 +7,9 @@
   mean errors, as in the authors' files) and falls, beside the authors' π_G and trot held.
 - ``sideways``: trot at v_y = ±0.2 and ±0.4 m/s, on flat ground and h1: the mean |v_y - v_y_cmd|
   after the first 2 s, and falls.
+- ``turns``: trot at 1.0 m/s and run at 1.8 m/s, each turning at ω_z = ±0.8 rad/s, on flat ground
+  and h1: the mean outward slip |v_y| after the first second (Figure 4's largest gap to the
+  authors' π_G is this y error), the x and yaw errors, and falls.
 - ``stops``: the froude rule ramps to 1.0, 1.5 or 2.5 m/s, holds, and the command steps to zero:
   falls, and the time until the robot stands still.
 - ``fig3c``: trot at 0.5 m/s over the 0.05 m bars (``steps`` terrain); base height, orientation
@@ -31,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lta_bgs.gaits import NAMES, STAND, TROT
+from lta_bgs.gaits import NAMES, RUN, STAND, TROT
 from lta_policies import DATA_DIR
 from lta_policies.commands import AUTO, Step, froude_gaits, load_script, step_at
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
@@ -48,6 +51,10 @@ SIDEWAYS_VY = (0.4, -0.4, 0.2, -0.2)
 SIDEWAYS_TERRAINS = ("flat", "h1")
 SIDEWAYS_SETTLE_S = 2.0       # the first seconds of a sideways run are the robot getting there
 SIDEWAYS_SECONDS = 8.0
+# (gait, v_x [m/s], ω_z [rad/s]): trot and run turning both ways at Figure 4's speeds and yaw rates
+TURNS = ((TROT, 1.0, 0.8), (TROT, 1.0, -0.8), (RUN, 1.8, 0.8), (RUN, 1.8, -0.8))
+TURN_SETTLE_S = 1.0
+TURN_SECONDS = 5.0
 STOP_SPEEDS = (1.0, 1.5, 2.5)
 STOP_RAMP_S, STOP_HOLD_S, STOP_AFTER_S = 3.0, 3.0, 4.0
 STILL_SPEED = 0.1             # [m/s]: standing still after a stop
@@ -349,6 +356,26 @@ def sideways(actor, variant: str, seed: int, threads: int, terrains=SIDEWAYS_TER
     return result
 
 
+def turns(actor, variant: str, seed: int, threads: int, terrains=SIDEWAYS_TERRAINS) -> dict:
+    """Each of TURNS held from the start: per terrain and case, the mean |v_y| (the slip; v_y,cmd
+    is 0), |v_x - v_x,cmd| and |ω_z - ω_z,cmd| after TURN_SETTLE_S, and falls."""
+    series = np.array([[[vx, 0.0, wz]] for _, vx, wz in TURNS])
+    modes = np.array([gait for gait, _, _ in TURNS])
+    result = {}
+    for terrain in terrains:
+        rec = replay(actor, variant, terrain, ReplayCommands(np.zeros(1), series, modes), TURN_SECONDS, seed, threads)
+        settled = rec.live() & (rec.t >= TURN_SETTLE_S)[None, :]
+        result[terrain] = {}
+        for i, (gait, vx, wz) in enumerate(TURNS):
+            mask = settled[i]
+            error = (axis_errors(rec.v_actual[i, mask], rec.v_cmd[i, mask]).mean(axis=0) if mask.any()
+                     else np.full(3, np.nan))
+            result[terrain][f"{NAMES[gait]} {vx:.1f} m/s, {wz:+.1f} rad/s"] = {
+                "x_error": float(error[0]), "slip": float(error[1]), "yaw_error": float(error[2]),
+                "falls": int(rec.fell_at[i] < len(rec.t))}
+    return result
+
+
 def stops(actor, variant: str, seed: int, threads: int, terrains=SIDEWAYS_TERRAINS) -> dict:
     dt = C.CONTROL_DT
     stop_at = STOP_RAMP_S + STOP_HOLD_S
@@ -375,8 +402,16 @@ def stops(actor, variant: str, seed: int, threads: int, terrains=SIDEWAYS_TERRAI
     return result
 
 
-def format_profiles(side: dict, stop: dict) -> str:
+def format_profiles(side: dict, stop: dict, turn: dict | None = None) -> str:
     lines = []
+    if turn:
+        lines += [f"### Turns: each gait and command held (means over t >= {TURN_SETTLE_S:.0f} s; v_y,cmd = 0)", "",
+                  "| terrain | gait, v_x, ω_z cmd | mean abs v_y (slip) | mean abs v_x error | mean abs ω_z error | falls |",
+                  "|---|---|---|---|---|---|"]
+        for terrain, runs in turn.items():
+            lines += [f"| {terrain} | {case} | {r['slip']:.3f} | {r['x_error']:.3f} | {r['yaw_error']:.3f} | {r['falls']} |"
+                      for case, r in runs.items()]
+        lines.append("")
     if side:
         lines += [f"### Sideways: trot at v_x = 0 and v_y as commanded (means over t >= {SIDEWAYS_SETTLE_S:.0f} s)",
                   "", "| terrain | v_y cmd | mean abs v_y error | mean abs v_x drift | falls |", "|---|---|---|---|---|"]

@@ -1,4 +1,4 @@
-"""Replayed command profiles: the replay source, the Figure 4 command, stops, Figure 3c's output."""
+"""Replayed command profiles: the replay source, the Figure 4 command, turns, stops, Figure 3c's output."""
 
 from __future__ import annotations
 
@@ -80,6 +80,25 @@ def test_stops_from_speed_end_standing_on_flat_ground():
         assert r["falls"] == 0 and r["stood"], (speed, r)
         assert r["speed_reached"] > 0.8 * float(speed) and r["still_after_s"] < 2.0
     assert "| flat | 1.5 |" in profiles.format_profiles({}, {"flat": result})
+
+
+def test_turns_measure_the_slip_of_each_turn_as_the_replay_recorded_it(monkeypatch):
+    actor = load_actor(SHIPPED_LOCOMOTION_POLICY)
+    recorded = []
+    replay = profiles.replay
+    monkeypatch.setattr(profiles, "replay", lambda *a, **k: recorded.append(replay(*a, **k)) or recorded[-1])
+    result = profiles.turns(actor, "bio", seed=0, threads=1, terrains=("flat",))["flat"]
+    rec = recorded[0]
+    assert rec.v_cmd[:, -1].tolist() == [[vx, 0.0, wz] for _, vx, wz in profiles.TURNS]
+    settled = rec.t >= profiles.TURN_SETTLE_S
+    for i, (case, r) in enumerate(result.items()):
+        assert r["falls"] == 0, case
+        assert r["slip"] == pytest.approx(np.abs(rec.v_actual[i, settled, 1]).mean())
+        assert r["yaw_error"] == pytest.approx(np.abs(rec.v_actual[i, settled, 2] - rec.v_cmd[i, settled, 2]).mean())
+        assert r["yaw_error"] < 0.3 and r["x_error"] < 0.3, (case, r)
+    assert list(result) == ["trot 1.0 m/s, +0.8 rad/s", "trot 1.0 m/s, -0.8 rad/s", "run 1.8 m/s, +0.8 rad/s",
+                            "run 1.8 m/s, -0.8 rad/s"]
+    assert "| flat | run 1.8 m/s, -0.8 rad/s |" in profiles.format_profiles({}, {}, {"flat": result})
 
 
 def test_fig3c_writes_its_plot_and_figures(tmp_path, capsys):
