@@ -25,7 +25,8 @@ def is_deployment_file(path: Path) -> bool:
 
 
 def load_deployed_actor(runner, path: Path) -> None:
-    """Put the deployment weights at ``path`` into the runner's actor (shapes must match)."""
+    """Put the deployment weights at ``path`` into the runner's actor (shapes must match); their
+    training std, clamped to the runner's std range."""
     blob = torch.load(path, map_location="cpu", weights_only=True)
     if blob.get("format") != DEPLOYMENT_FORMAT:
         raise ValueError(f"{path}: not a deployment weights file ({DEPLOYMENT_FORMAT})")
@@ -42,8 +43,10 @@ def load_deployed_actor(runner, path: Path) -> None:
     norm._var.copy_(norm._std.square())
     norm.count.fill_(TRUSTED_NORMALISER_COUNT)
     if blob.get("train_std") is not None:
+        # Within this run's std range: a policy trained under a lower floor (--min-std) starts at
+        # this run's, not a tick later when the floor's step hook would move a held actor.
         with torch.no_grad():
-            actor.distribution.std_param.copy_(blob["train_std"])
+            actor.distribution.std_param.copy_(blob["train_std"].clamp(*actor.distribution.std_range))
 
 
 def freeze_actor(runner, iterations: int):

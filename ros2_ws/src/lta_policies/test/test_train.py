@@ -12,6 +12,7 @@ import torch
 
 from lta_bgs.gaits import NAMES
 from lta_policies.train import checkpoint_iterations, main as train_main, make_runner
+from lta_policies.ppo_config import MIN_STD
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
 
 SMALL = ["locomotion", "--envs", "8", "--steps", "8", "--threads", "1"]
@@ -297,8 +298,9 @@ def test_training_starts_from_shipped_weights_and_holds_the_actor_while_the_crit
     actor = runner.alg.get_policy()
     with torch.no_grad():
         torch.testing.assert_close(actor(obs), shipped(obs["policy"]))
-    assert actor.distribution.std_param.min().item() == pytest.approx(
-        torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)["train_std"].min().item())
+    train_std = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)["train_std"]
+    low, high = actor.distribution.std_range
+    torch.testing.assert_close(actor.distribution.std_param.detach(), train_std.clamp(low, high))
 
     def snapshot():
         return ([p.detach().clone() for p in actor.parameters()],
@@ -312,6 +314,21 @@ def test_training_starts_from_shipped_weights_and_holds_the_actor_while_the_crit
     assert not all(torch.equal(a, b) for a, b in zip(before[1], held[1]))      # the critic learnt
     runner.learn(num_learning_iterations=1)
     assert not all(torch.equal(a, b) for a, b in zip(held[0], snapshot()[0]))  # warm-up over
+
+
+def test_deployment_weights_trained_under_a_lower_std_floor_start_at_this_runs_floor(tmp_path):
+    from lta_policies import SHIPPED_LOCOMOTION_POLICY
+    from lta_policies.warm_start import load_deployed_actor
+
+    blob = torch.load(SHIPPED_LOCOMOTION_POLICY, weights_only=True)
+    blob["train_std"] = torch.full_like(blob["train_std"], 0.05)    # as if trained with --min-std 0.05
+    blob["train_std"][0] = 0.3
+    low_std = tmp_path / "low_std.pt"
+    torch.save(blob, low_std)
+    runner = make_runner(LocomotionEnv(LocomotionEnvConfig(num_envs=2, threads=1)), steps=2, log_dir=None, device="cpu")
+    load_deployed_actor(runner, low_std)
+    std = runner.alg.get_policy().distribution.std_param.detach()
+    assert std[0].item() == pytest.approx(0.3) and torch.all(std[1:] == MIN_STD)
 
 
 def test_the_robust_recipe_from_deployment_weights_records_itself(tmp_path, capsys):
