@@ -27,7 +27,7 @@ from lta_estimator.noise import add_sensor_noise
 from lta_policies import rewards
 from lta_policies.commands import CommandConfig, RandomCommands, ScriptedCommands, Step
 from lta_policies.curriculum import TerrainCurriculum
-from lta_policies.metrics import contact_error, stability_error, velocity_error
+from lta_policies.metrics import axis_errors, contact_error, stability_error, velocity_error
 from lta_policies.observation import VARIANTS, joint_targets, locomotion_observation, non_finite_terms
 from lta_core import constants as C
 from lta_sim.backend import MujocoBackend
@@ -179,7 +179,7 @@ def locomotion_reward(step: StepRecord, cfg: LocomotionEnvConfig,
     terms["velocity_error"] = velocity_error(truth.base_linear_velocity_body, truth.base_angular_velocity[:, 2],
                                              step.v_cmd)
     # Logged apart: the y error (the slip while turning) is Figure 4's largest gap to the paper.
-    terms["lateral_error"] = np.abs(truth.base_linear_velocity_body[:, 1] - step.v_cmd[:, 1])
+    terms["lateral_error"] = axis_errors(v_planar, step.v_cmd)[:, 1]
     return reward, terms
 
 
