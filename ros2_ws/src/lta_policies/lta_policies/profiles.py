@@ -338,6 +338,16 @@ def format_fig4(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def settled_axis_errors(rec, settle_s: float) -> np.ndarray:
+    """(N, 3) each robot's mean |v - v_cmd| per axis over its live ticks from settle_s on; NaN where none."""
+    errors = np.full((len(rec.fell_at), 3), np.nan)
+    settled = rec.live() & (rec.t >= settle_s)[None, :]
+    for i, mask in enumerate(settled):
+        if mask.any():
+            errors[i] = axis_errors(rec.v_actual[i, mask], rec.v_cmd[i, mask]).mean(axis=0)
+    return errors
+
+
 def sideways(actor, variant: str, seed: int, threads: int, terrains=SIDEWAYS_TERRAINS) -> dict:
     times = np.array([0.0, 0.5])
     series = np.array([[[0.0, 0.0, 0.0], [0.0, vy, 0.0]] for vy in SIDEWAYS_VY])
@@ -345,13 +355,11 @@ def sideways(actor, variant: str, seed: int, threads: int, terrains=SIDEWAYS_TER
     result = {}
     for terrain in terrains:
         rec = replay(actor, variant, terrain, commands(), SIDEWAYS_SECONDS, seed, threads)
-        settled = rec.live() & (rec.t >= SIDEWAYS_SETTLE_S)[None, :]
+        errors = settled_axis_errors(rec, SIDEWAYS_SETTLE_S)
         result[terrain] = {}
         for i, vy in enumerate(SIDEWAYS_VY):
-            mask = settled[i]
-            error = np.abs(rec.v_actual[i, mask, 1] - vy).mean() if mask.any() else float("nan")
-            drift = np.abs(rec.v_actual[i, mask, 0]).mean() if mask.any() else float("nan")
-            result[terrain][f"{vy:+.1f}"] = {"vy_error": float(error), "vx_drift": float(drift),
+            # v_x,cmd is 0, so the x error is the forward drift.
+            result[terrain][f"{vy:+.1f}"] = {"vy_error": float(errors[i, 1]), "vx_drift": float(errors[i, 0]),
                                              "falls": int(rec.fell_at[i] < len(rec.t))}
     return result
 
@@ -364,12 +372,10 @@ def turns(actor, variant: str, seed: int, threads: int, terrains=SIDEWAYS_TERRAI
     result = {}
     for terrain in terrains:
         rec = replay(actor, variant, terrain, ReplayCommands(np.zeros(1), series, modes), TURN_SECONDS, seed, threads)
-        settled = rec.live() & (rec.t >= TURN_SETTLE_S)[None, :]
+        errors = settled_axis_errors(rec, TURN_SETTLE_S)
         result[terrain] = {}
         for i, (gait, vx, wz) in enumerate(TURNS):
-            mask = settled[i]
-            error = (axis_errors(rec.v_actual[i, mask], rec.v_cmd[i, mask]).mean(axis=0) if mask.any()
-                     else np.full(3, np.nan))
+            error = errors[i]
             result[terrain][f"{NAMES[gait]} {vx:.1f} m/s, {wz:+.1f} rad/s"] = {
                 "x_error": float(error[0]), "slip": float(error[1]), "yaw_error": float(error[2]),
                 "falls": int(rec.fell_at[i] < len(rec.t))}
