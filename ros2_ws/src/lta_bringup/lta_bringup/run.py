@@ -146,8 +146,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="stop when the command script ends (its last entry's time, in simulated time), "
                             "so the run's length does not depend on the machine's speed; --duration, "
                             "wall-clock, still applies if it comes first")
-    stack.add_argument("--selector", default="froude", metavar="NAME",
-                       help="gait selector: froude, fixed:<gait> or learned (π_G; default: froude)")
+    # π_G^uni beat the froude rule on the paper's Figure 4 command (docs/results/fig4_gait.md).
+    stack.add_argument("--selector", default="learned", metavar="NAME",
+                       help="gait selector: learned (the shipped π_G^uni, or --gait-policy; the default), "
+                            "froude (the Froude-number rule) or fixed:<gait>")
     stack.add_argument("--gait-policy", type=Path, metavar="FILE",
                        help="π_G deployment weights for --selector learned "
                             "(default: the shipped lta_policies/data/pi_G_uni.pt)")

@@ -1,6 +1,6 @@
 """Sim-to-sim: the ROS stack in lockstep and the training env give the same robot.
 
-Same seed, flat terrain, shipped π_L and command script, no noise or randomisation in the env
+Same seed, flat terrain, shipped π_L, command script and froude rule, no noise or randomisation in the env
 (the bridge publishes exact sensors): after 10 s of simulated time the base positions must agree
 within 1 cm and the gait sequences must be identical. This proves the nodes and the training env
 run the same framework (the paper's claim), not two copies of it.
@@ -117,7 +117,7 @@ def ros_rollout(tmp_path, steps: int, entries=SCRIPT, extra_args=(),
 def test_ros_stack_and_training_env_give_the_same_trajectory(tmp_path):
     steps = int(round(SECONDS / 0.01))
     env_positions, env_gaits = env_rollout(steps)
-    ros_positions, ros_gaits = ros_rollout(tmp_path, steps)
+    ros_positions, ros_gaits = ros_rollout(tmp_path, steps, extra_args=("--selector", "froude"))
     assert steps in ros_positions and len(ros_gaits) > steps / 2
     differing = [k for k, g in ros_gaits.items() if k <= steps and g != env_gaits[k]]
     assert not differing, f"gaits differ at ticks {differing[:10]}"
