@@ -46,13 +46,14 @@ def _number(value, fmt: str) -> str:
     return "" if value is None or not np.isfinite(value) else format(value, fmt)
 
 
-FIG4_HEAD = ("| run | CoT | τ_% | \\|W_ext\\| | contact error % | cmd_err | falls | stand at zero cmd % | gait usage % |\n"
-             "|---|---|---|---|---|---|---|---|---|")
+FIG4_HEAD = ("| run | CoT | P [W] | τ_% | \\|W_ext\\| | contact error % | cmd_err | falls | stand at zero cmd % | "
+             "gait usage % |\n|---|---|---|---|---|---|---|---|---|---|")
 
 
 def fig4_row(label: str, r: dict) -> str:
     falls = f"{r['falls']}/{r['runs']}"
-    return (f"| {label} | {_number(r['cot'], '.3f')} | {_number(r['torque_saturation'], '.4f')} | "
+    return (f"| {label} | {_number(r['cot'], '.3f')} | {_number(r.get('power'), '.1f')} | "
+            f"{_number(r['torque_saturation'], '.4f')} | "
             f"{_number(r['external_work_abs'], '.3f')} | {_number(r['contact_error_pct'], '.1f')} | "
             f"{_number(r['cmd_err'], '.3f')} | {falls} | {_number(r['stand_at_zero_pct'], '.0f')} | "
             f"{usage_text(r['usage_pct'])} |")
@@ -68,8 +69,10 @@ def fig4_comparisons(result: dict) -> list[str]:
         for label, r in runs.items():
             if not label.startswith("π_G") or trot is None:
                 continue
-            change = 100 * (r["cot"] / trot["cot"] - 1) if np.isfinite(r["cot"]) and trot["cot"] else float("nan")
-            lines.append(f"- {terrain}, {label}: CoT {_number(change, '+.1f')} % against trot held; contact error "
+            change = {key: 100 * (r[key] / trot[key] - 1) if np.isfinite(r[key]) and trot[key] else float("nan")
+                      for key in ("cot", "power")}
+            lines.append(f"- {terrain}, {label}: CoT {_number(change['cot'], '+.1f')} % and P "
+                         f"{_number(change['power'], '+.1f')} % against trot held; contact error "
                          f"{_number(r['contact_error_pct'], '.1f')} vs {_number(trot['contact_error_pct'], '.1f')} %; "
                          f"cmd_err {_number(r['cmd_err'], '.3f')} vs {_number(trot['cmd_err'], '.3f')}; falls "
                          f"{r['falls']}/{r['runs']} (trot held {trot['falls']}, fewest of a held gait {fewest}); "
@@ -77,6 +80,7 @@ def fig4_comparisons(result: dict) -> list[str]:
     authors = result["authors"]
     pi_g, trot = authors.get("flat: π_G uni (authors)"), authors.get("flat: trot held (authors)")
     if pi_g and trot:
+        # Their CoT column grows with speed, as a power does (docs/design.md, session 21).
         lines.append(f"- the authors, flat: π_G uni CoT {100 * (pi_g['cot'] / trot['cot'] - 1):+.1f} % against trot "
                      f"held; contact error {pi_g['contact_error_pct']:.1f} vs {trot['contact_error_pct']:.1f} %; "
                      f"cmd_err {pi_g['cmd_err']:.3f} vs {trot['cmd_err']:.3f}")
@@ -87,14 +91,13 @@ def speed_bin_label(low: float, high: float) -> str:
     return f"≥ {low:g}" if not np.isfinite(high) else f"{low:g}-{high:g}"
 
 
-def cot_by_speed_table(runs: dict[str, dict]) -> list[str]:
-    """CoT over the ticks of each commanded-speed bin, per run (profiles.COT_SPEED_EDGES)."""
-    edges = profiles.COT_SPEED_EDGES
+def by_speed_table(runs: dict[str, dict], key: str = "cot_by_speed", label: str = "CoT", fmt: str = ".3f") -> list[str]:
+    """A figure over the ticks of each commanded-speed bin, per run (profiles.SPEED_EDGES)."""
+    edges = profiles.SPEED_EDGES
     bins = [speed_bin_label(a, b) for a, b in zip(edges[:-1], edges[1:])]
-    lines = ["| run | " + " | ".join(f"CoT at \\|v_cmd\\| {b} m/s" for b in bins) + " |",
+    lines = ["| run | " + " | ".join(f"{label} at \\|v_cmd\\| {b} m/s" for b in bins) + " |",
              "|---|" + "---|" * len(bins)]
-    lines += [f"| {label} | " + " | ".join(_number(v, ".3f") for v in r["cot_by_speed"]) + " |"
-              for label, r in runs.items()]
+    lines += [f"| {name} | " + " | ".join(_number(v, fmt) for v in r[key]) + " |" for name, r in runs.items()]
     return lines
 
 
@@ -107,13 +110,15 @@ def format_fig4(result: dict) -> str:
         lines += [f"#### {terrain}", "", FIG4_HEAD]
         lines += [fig4_row(label, r) for label, r in runs.items()]
         lines += ["", "CoT by commanded speed (CoT = P / (m g |v_cmd|) grows without bound as |v_cmd| -> 0, so "
-                  "the slow ticks of the ramps and steps rule the mean):", "", *cot_by_speed_table(runs), ""]
+                  "the slow ticks of the ramps and steps rule the mean):", "", *by_speed_table(runs), "",
+                  "P by commanded speed (CoT's numerator, every tick, stand included):", "",
+                  *by_speed_table(runs, "power_by_speed", "P [W]", ".1f"), ""]
     lines += fig4_comparisons(result)
     if result["authors"]:
         lines += ["", "#### The authors' files (their CoT, τ_% and |W_ext| in their own units; contact error, cmd_err, "
                   "falls and gait usage compare)", "", FIG4_HEAD]
         lines += [fig4_row(label, r) for label, r in result["authors"].items()]
-        lines += ["", *cot_by_speed_table(result["authors"])]
+        lines += ["", *by_speed_table(result["authors"])]
     return "\n".join(lines) + "\n"
 
 
@@ -170,8 +175,9 @@ def format_fig5(result: dict, full: bool = True) -> str:
 
 
 # --- files --------------------------------------------------------------------------------------
-FIG4_CSV = ("terrain", "run", "source", "runs", "falls", "cot", "torque_saturation", "external_work_abs",
-            "contact_error_pct", "cmd_err", "stand_at_zero_pct", *(f"usage_{n}_pct" for n in NAMES))
+FIG4_FIGURES = ("runs", "falls", "cot", "power", "torque_saturation", "external_work_abs", "contact_error_pct",
+                "cmd_err", "stand_at_zero_pct")
+FIG4_CSV = ("terrain", "run", "source", *FIG4_FIGURES, *(f"usage_{n}_pct" for n in NAMES))
 
 
 def _csv_value(value):
@@ -185,7 +191,7 @@ def write_fig4_csv(result: dict, path: Path) -> None:
         rows = [(terrain, label, "ours", r) for terrain, runs in result["ours"].items() for label, r in runs.items()]
         rows += [(r["terrain"], label.split(": ", 1)[1], "authors", r) for label, r in result["authors"].items()]
         for terrain, label, source, r in rows:
-            writer.writerow([terrain, label, source, *(_csv_value(r[k]) for k in FIG4_CSV[3:11]),
+            writer.writerow([terrain, label, source, *(_csv_value(r.get(k, float("nan"))) for k in FIG4_FIGURES),
                              *map(_csv_value, r["usage_pct"])])
 
 

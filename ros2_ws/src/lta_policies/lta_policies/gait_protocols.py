@@ -51,9 +51,10 @@ FIG5_REFERENCE_GAITS = (TROT, RUN)   # held beside the π_G sweep: their CoT cur
 RAMP_S = 1.0                         # fig5: each robot reaches its speed linearly over this
 MIN_SWING_S = 0.05                   # a shorter time in the air is no new stride (stride_cv)
 RADAR_METRICS = ("cot", "torque_saturation", "external_work_abs", "contact_error_pct")
-METRIC_LABELS = {"cot": "CoT", "torque_saturation": "τ_%", "foot_force": "f_grf [N]",
+METRIC_LABELS = {"cot": "CoT", "power": "P [W]", "torque_saturation": "τ_%", "foot_force": "f_grf [N]",
                  "external_work_abs": "|W_ext| [J]", "contact_error_pct": "c_err [%]", "stride_cv": "stride CV",
                  "cmd_err": "cmd_err", "mean_gait": "mean gait id"}
+BY_SPEED = {"cot_by_speed": "cot", "power_by_speed": "power"}   # per commanded-speed bin (profiles.SPEED_EDGES)
 FIG5_METRICS = ("cot", "torque_saturation", "foot_force", "external_work_abs", "contact_error_pct", "stride_cv",
                 "mean_gait")
 
@@ -272,12 +273,13 @@ def gait_figures(rec: profiles.Replay, i: int, ticks: np.ndarray) -> dict:
     if not ticks.any():
         nan = float("nan")
         return {**{k: nan for k in (*METRIC_LABELS, "stand_at_zero_pct")}, "usage_pct": [nan] * NUM_GAITS,
-                "cot_by_speed": [nan] * (len(profiles.COT_SPEED_EDGES) - 1)}
+                **{key: [nan] * (len(profiles.SPEED_EDGES) - 1) for key in BY_SPEED}}
     chosen = rec.commanded_gait[i, ticks]
     still = still_rows(rec.v_cmd[i, ticks])
+    speed = np.linalg.norm(rec.v_cmd[i, ticks, :2], axis=-1)
     return {
         **profiles.summarise_ticks(rec, i, ticks),
-        "cot_by_speed": profiles.cot_by_speed(rec.cot[i, ticks], np.linalg.norm(rec.v_cmd[i, ticks, :2], axis=-1)),
+        **{key: profiles.mean_by_speed(getattr(rec, figure)[i, ticks], speed) for key, figure in BY_SPEED.items()},
         "external_work_abs": float(np.abs(rec.external_work[i, ticks]).mean()),
         "foot_force": float(np.median(rec.foot_force[i, ticks].max(axis=1))),
         "stride_cv": stride_cv(rec.foot_contact[i, ticks], C.CONTROL_DT),
@@ -298,10 +300,11 @@ def mean_over_runs(runs: list[dict]) -> dict:
     usage = np.array([r["usage_pct"] for r in runs], dtype=float)
     measured = np.isfinite(usage).all(axis=1)
     out["usage_pct"] = (usage[measured].mean(axis=0) if measured.any() else np.full(NUM_GAITS, np.nan)).tolist()
-    by_speed = np.array([r["cot_by_speed"] for r in runs], dtype=float)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)   # a bin no run reached stays NaN
-        out["cot_by_speed"] = np.nanmean(by_speed, axis=0).tolist()
+    for key in BY_SPEED:
+        by_speed = np.array([r[key] for r in runs], dtype=float)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)   # a bin no run reached stays NaN
+            out[key] = np.nanmean(by_speed, axis=0).tolist()
     out["fell_at_s"] = [r["fell_at_s"] for r in runs if r.get("fell_at_s") is not None]
     return out
 

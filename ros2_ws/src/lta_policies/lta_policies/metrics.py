@@ -20,6 +20,12 @@ def psi(x: np.ndarray) -> np.ndarray:
     return 1.0 - np.tanh(np.square(x))
 
 
+def power(tau: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
+    """P = Σ_i max(τ_i q̇_i + 0.3 τ_i², 0) [W]: CoT's numerator, the joint power with the heat-like
+    adjustment term (Energy Efficiency eq.); defined at a zero command too."""
+    return np.maximum(tau * q_dot + 0.3 * np.square(tau), 0.0).sum(axis=-1)
+
+
 def cost_of_transport(tau: np.ndarray, q_dot: np.ndarray, v_cmd: np.ndarray,
                       mass: float = constants.TOTAL_MASS) -> np.ndarray:
     """CoT = Σ_i max(τ_i q̇_i + 0.3 τ_i², 0) / (m g |v|), v the commanded base velocity.
@@ -27,10 +33,9 @@ def cost_of_transport(tau: np.ndarray, q_dot: np.ndarray, v_cmd: np.ndarray,
     Energy Efficiency eq.; NaN where |v_cmd| = 0 (the paper defines CoT only for |v_cmd| > 0).
     ``v_cmd`` is (N, 2) or (N, 3) [v_x, v_y(, ω_z)]; only the linear part sets the speed.
     """
-    power = np.maximum(tau * q_dot + 0.3 * np.square(tau), 0.0).sum(axis=-1)
     speed = np.linalg.norm(v_cmd[..., :2], axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(speed > 0, power / (mass * constants.GRAVITY * speed), np.nan)
+        return np.where(speed > 0, power(tau, q_dot) / (mass * constants.GRAVITY * speed), np.nan)
 
 
 def torque_saturation(tau: np.ndarray, tau_limit: np.ndarray = constants.TORQUE_LIMIT) -> np.ndarray:
@@ -101,7 +106,7 @@ class ExternalWork:
 
 class TickMetrics:
     """The four metrics of each control tick for N robots, from the training env's step record
-    (``env.StepRecord``: sensor, truth, reference, v_cmd): CoT (NaN at a zero command), τ_%,
+    (``env.StepRecord``: sensor, truth, reference, v_cmd): CoT (NaN at a zero command), its power, τ_%,
     contact error and W_ext over the running gait cycle, which restarts when the leading leg's
     phase wraps, and on every tick of a settled stand: stand has no cycle (its clock holds), so
     a robot that stopped would otherwise carry its deceleration in W_ext for as long as it stands.
@@ -125,6 +130,6 @@ class TickMetrics:
         self.last_phase = ref.phase[:, 0].copy()
         with np.errstate(invalid="ignore", divide="ignore"):
             cot = cost_of_transport(sensor.tau, sensor.q_dot, step.v_cmd)
-        return {"cot": cot, "torque_saturation": torque_saturation(sensor.tau),
+        return {"cot": cot, "power": power(sensor.tau, sensor.q_dot), "torque_saturation": torque_saturation(sensor.tau),
                 "contact_error": contact_error(truth.foot_contact, ref.contact_ref),
                 "external_work": self.work.update(kinetic, potential, restart)}

@@ -120,6 +120,7 @@ class Replay:
     v_cmd: np.ndarray             # (N, T, 3)
     v_actual: np.ndarray          # (N, T, 3) [v_x, v_y body, ω_z]
     cot: np.ndarray               # (N, T), NaN where |v_cmd| = 0
+    power: np.ndarray             # (N, T) CoT's numerator [W], every tick
     torque_saturation: np.ndarray
     external_work: np.ndarray
     contact_error: np.ndarray
@@ -160,7 +161,7 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
                                             state_source=DEPLOYED_STATE),
                         commands=commands)
     steps = int(round(seconds / env.dt))
-    keys = ("v_cmd", "v_actual", "cot", "torque_saturation", "external_work", "contact_error", "gait",
+    keys = ("v_cmd", "v_actual", "cot", "power", "torque_saturation", "external_work", "contact_error", "gait",
             "base_height", "tilt", "base_rate", "foot_height", "base_x", "commanded_gait", "in_transition",
             "foot_force", "foot_contact")
     out = {k: [] for k in keys}
@@ -198,11 +199,13 @@ def replay(actor, variant: str, terrain: str, commands: ReplayCommands, seconds:
 
 def summarise_ticks(rec: Replay, i: int, ticks: np.ndarray) -> dict:
     """The Figure 4 figures of robot i over the ticks ``ticks`` (T,) bool, at least one: the means
-    of CoT (where defined), τ_%, W_ext and contact error, and cmd_err (|x| + |y| + |yaw| mean errors)."""
+    of CoT (where defined), its power P (every tick), τ_%, W_ext and contact error, and cmd_err
+    (|x| + |y| + |yaw| mean errors)."""
     err = axis_errors(rec.v_actual[i, ticks], rec.v_cmd[i, ticks]).mean(axis=0)
     cot = rec.cot[i, ticks]
     return {
         "cot": float(np.nanmean(cot)) if np.isfinite(cot).any() else float("nan"),
+        "power": float(rec.power[i, ticks].mean()),
         "torque_saturation": float(rec.torque_saturation[i, ticks].mean()),
         "external_work": float(rec.external_work[i, ticks].mean()),
         "contact_error_pct": float(100 * rec.contact_error[i, ticks].mean()),
@@ -244,18 +247,18 @@ def summarise(rec: Replay, i: int) -> dict:
             "falls": int(fell), **fell_at}
 
 
-# [m/s] bins of the commanded speed for Figure 4's CoT by speed (ours): CoT = P / (m g |v_cmd|)
+# [m/s] bins of the commanded speed for Figure 4's CoT and P by speed (ours): CoT = P / (m g |v_cmd|)
 # grows without bound as |v_cmd| -> 0, so the few slow ticks of the ramps and steps rule its mean.
-COT_SPEED_EDGES = (0.0, 0.25, 1.0, float("inf"))
+SPEED_EDGES = (0.0, 0.25, 1.0, float("inf"))
 
 
-def cot_by_speed(cot: np.ndarray, speed: np.ndarray, edges=COT_SPEED_EDGES) -> list[float]:
-    """The mean CoT (T,) over the ticks whose commanded speed (T,) lies in each bin [a, b) of
-    ``edges``; NaN for a bin with no defined CoT."""
+def mean_by_speed(values: np.ndarray, speed: np.ndarray, edges=SPEED_EDGES) -> list[float]:
+    """The mean of a per-tick figure (T,) over the ticks whose commanded speed (T,) lies in each
+    bin [a, b) of ``edges``, where the figure is defined; NaN for a bin with none."""
     out = []
     for low, high in zip(edges[:-1], edges[1:]):
-        values = cot[(speed >= low) & (speed < high) & np.isfinite(cot)]
-        out.append(float(values.mean()) if len(values) else float("nan"))
+        picked = values[(speed >= low) & (speed < high) & np.isfinite(values)]
+        out.append(float(picked.mean()) if len(picked) else float("nan"))
     return out
 
 
@@ -265,7 +268,7 @@ def authors_figures(d: dict[str, np.ndarray]) -> dict:
     return {"cot": float(d["CoT"].mean()), "torque_saturation": float(d["musculoskeletal"].mean()),
             "external_work": float(d["MWE"].mean()), "contact_error_pct": float(d["stability"].mean()),
             "cmd_err": float(d["cmd_err"].mean()), "falls": int(d["failed"].max()),
-            "cot_by_speed": cot_by_speed(d["CoT"], np.hypot(d["vel_cmd_x"], d["vel_cmd_y"])),
+            "cot_by_speed": mean_by_speed(d["CoT"], np.hypot(d["vel_cmd_x"], d["vel_cmd_y"])),
             # their base_vel_* are body-frame: |x| + |y| + |yaw| of them is their cmd_err column
             **error_split(np.stack([d["base_vel_x"], d["base_vel_y"], d["base_vel_yaw"]], axis=1),
                           np.stack([d["vel_cmd_x"], d["vel_cmd_y"], d["vel_cmd_yaw"]], axis=1))}

@@ -93,11 +93,11 @@ def test_trot_is_left_where_a_faster_gait_takes_over_not_where_pi_g_still_stands
     assert gp.leaves_trot_at(speeds, np.array([100.0, 100, 100, 100, 100, 100])) is None  # never leaves it
 
 
-def test_cot_by_speed_bins_the_defined_ticks_by_commanded_speed():
+def test_mean_by_speed_bins_the_defined_ticks_by_commanded_speed():
     cot = np.array([np.nan, 4.0, 2.0, 0.8, 0.6, 0.4])
     speed = np.array([0.0, 0.1, 0.2, 0.5, 0.9, 1.5])
-    assert profiles.cot_by_speed(cot, speed) == pytest.approx([3.0, 0.7, 0.4])
-    assert np.isnan(profiles.cot_by_speed(cot[:3], speed[:3])[2])
+    assert profiles.mean_by_speed(cot, speed) == pytest.approx([3.0, 0.7, 0.4])
+    assert np.isnan(profiles.mean_by_speed(cot[:3], speed[:3])[2])
 
 
 def test_stride_cv_counts_touchdowns_after_a_swing():
@@ -199,6 +199,11 @@ def test_fig4_end_to_end_with_a_speed_rule_pi_G(tmp_path, no_shipped_pi_g, capsy
     # the bin from 1 m/s has no tick.
     slow, middle, fast = r["cot_by_speed"]
     assert slow > middle > 0 and fast is None
+    # P is CoT's numerator on every tick: standing at the start included, so its slow bin is no CoT.
+    assert 0 < r["power"] < 1000 and float(rows[0]["power"]) == pytest.approx(r["power"])
+    p_slow, p_middle, p_fast = r["power_by_speed"]
+    assert 0 < p_slow < 1000 and 0 < p_middle < 1000 and p_fast is None
+    assert "P [W] at \\|v_cmd\\| ≥ 1 m/s" in printed
 
 
 def test_fig5_end_to_end_each_variant_on_its_own_robots(tmp_path, no_shipped_pi_g, capsys):

@@ -35,6 +35,8 @@ def test_cost_of_transport_matches_the_formula_and_is_undefined_at_zero_command(
     assert cot[0] == pytest.approx(7.2 / (C.TOTAL_MASS * C.GRAVITY * 0.5))
     assert np.isnan(cot[1]) and np.isnan(cot[3])
     assert cot[2] == 0.0
+    # P, CoT's numerator, is defined at every command, a zero one included.
+    np.testing.assert_allclose(metrics.power(tau, q_dot), [7.2, 27.6, 0.0, 0.0])
     # (N, 2) commands too, and a mass of one's own.
     assert metrics.cost_of_transport(tau[:1], q_dot[:1], v_cmd[:1, :2], mass=10.0)[0] == pytest.approx(
         7.2 / (10.0 * C.GRAVITY * 0.5))
