@@ -56,6 +56,7 @@ class CommandLimits(NamedTuple):
 
 
 FAST_FLOOR = 0.75   # a fast command's v_x lies in the top quarter of the range (CommandConfig.fast_share)
+SIDEWAYS_FLOOR = 0.5   # a sideways step's |v_y| is in the top half of the gait's range (sideways_share)
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,11 @@ class CommandConfig:
     vx_max_by_gait: tuple[float, ...] | None = None
     vy_max_by_gait: tuple[float, ...] | None = None
     lateral_share: float = 0.0
+    # Share of commands that are sideways steps (ours; 0: none): v_x = ω_z = 0 and |u_y| ~ U(0.5, 1)
+    # with either sign. The sideways target asks trot for v_y = ±0.4 at v_x = ω_z = 0; the lateral
+    # share alone draws |v_y| >= 0.4 at v_x = 0 for one trot command in thirty (zero_speed_share 0.3),
+    # and then with a turn (session 21).
+    sideways_share: float = 0.0
     # A curriculum on the per-gait ranges (ours): they are scaled by a reach that starts at
     # ``initial_reach`` and grows by ``reach_step`` each time a generation of ending episodes tracks its
     # commands (mean velocity error below ``reach_error``), up to 1. Why: given the whole range
@@ -112,6 +118,10 @@ class CommandConfig:
             raise ValueError("vx_max_by_gait and vy_max_by_gait come together")
         if not 0.0 <= self.lateral_share <= 1.0:
             raise ValueError(f"lateral_share must lie in [0, 1], got {self.lateral_share}")
+        if not 0.0 <= self.sideways_share <= 1.0:
+            raise ValueError(f"sideways_share must lie in [0, 1], got {self.sideways_share}")
+        if self.sideways_share > 0 and self.vy_max_by_gait is None:
+            raise ValueError("sideways_share needs per-gait ranges (the recipes rough and robust)")
         if not 0.0 <= self.zero_speed_share <= 1.0:
             raise ValueError(f"zero_speed_share must lie in [0, 1], got {self.zero_speed_share}")
         if not 0.0 <= self.fast_share <= 1.0:
@@ -236,6 +246,10 @@ class RandomCommands:
             target[:, 2] = rng.uniform(*cc.yaw_rate_range, len(ids))
             if cc.vy_max_by_gait is not None:
                 target[:, 1] = rng.uniform(-1.0, 1.0, len(ids)) * (rng.random(len(ids)) < cc.lateral_share)
+            if cc.sideways_share > 0:   # drawn after the rest: a run without it keeps its random stream
+                side = np.flatnonzero(rng.random(len(ids)) < cc.sideways_share)
+                target[side] = 0.0
+                target[side, 1] = rng.choice([-1.0, 1.0], len(side)) * rng.uniform(SIDEWAYS_FLOOR, 1.0, len(side))
             self.v_from[ids] = self.v_ramp[ids]
             self.v_to[ids] = target
             self.ramp_start[ids] = t[ids]

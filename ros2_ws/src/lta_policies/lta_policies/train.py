@@ -243,6 +243,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the share of moving commands with v_x from the top quarter of the gait's range, "
                              "so that top speeds are trained more often than uniform draws do (default: the recipe's, "
                              f"{CommandConfig().fast_share})")
+    parser.add_argument("--sideways-share", type=float, metavar="F",
+                        help="with per-gait ranges (recipes rough, robust): the share of commands that are "
+                             "sideways steps, v_x = ω_z = 0 and |v_y| from the top half of the gait's range "
+                             f"(default: the recipe's, {CommandConfig().sideways_share})")
     parser.add_argument("--command-reach", type=float, metavar="R",
                         help="start the command curriculum at reach R of the per-gait ranges (1: the whole "
                              "range) instead of the recipe's; for a fine-tuning from deployment weights, which "
@@ -357,7 +361,8 @@ def gait_weights(pairs: list[str], parser: argparse.ArgumentParser) -> tuple[flo
 def command_overrides(commands: CommandConfig, args: argparse.Namespace,
                       parser: argparse.ArgumentParser) -> CommandConfig:
     """The recipe's commands with the shares given on the command line; a bad value is a usage error."""
-    given = {name: getattr(args, name) for name in ("zero_speed_share", "fast_share", "backward_fraction")
+    given = {name: getattr(args, name) for name in ("zero_speed_share", "fast_share", "sideways_share",
+                                                     "backward_fraction")
              if getattr(args, name) is not None}
     if args.gait_weight:
         given["gait_weights"] = gait_weights(args.gait_weight, parser)
@@ -500,8 +505,8 @@ def main(argv: list[str] | None = None) -> int:
         "velocity_linear": args.velocity_linear, "velocity_linear_norm": args.velocity_linear_norm,
         "flat_share": args.flat_share, "rough_speed_limit": args.rough_speed_limit,
         "zero_speed_share": commands.zero_speed_share,
-        "fast_share": commands.fast_share, "backward_fraction": commands.backward_fraction,
-        "gait_weights": commands.gait_weights, "start_command_reach": env.command_reach,
+        "fast_share": commands.fast_share, "sideways_share": commands.sideways_share,
+        "backward_fraction": commands.backward_fraction, "gait_weights": commands.gait_weights, "start_command_reach": env.command_reach,
         "swing_height_scale": args.swing_height_scale,
         "swing_height_floor": args.swing_height_floor, "stance_feet": env_cfg.stance_feet,
         "started_at": round(started, 1),

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from lta_bgs.gaits import NUM_GAITS, PRONK, STAND, TROT
-from lta_policies.commands import FAST_FLOOR, WIDE_COMMANDS, CommandConfig, RandomCommands
+from lta_policies.commands import FAST_FLOOR, SIDEWAYS_FLOOR, WIDE_COMMANDS, CommandConfig, RandomCommands
 from lta_policies.curriculum import (DEMOTE_ABOVE_ERROR, NUM_LEVELS, PROMOTE_BELOW_CONTACT_ERROR, PROMOTE_BELOW_ERROR,
                                     TerrainCurriculum)
 from lta_policies.env import LocomotionEnv, LocomotionEnvConfig
@@ -183,6 +183,23 @@ def test_a_fast_share_draws_that_share_from_the_top_quarter_of_each_gaits_range(
     assert abs(top_quarter(0.4) - (0.4 + 0.6 * (1 - FAST_FLOOR))) < 0.015   # the share, plus uniform's quarter
 
 
+def test_a_sideways_share_draws_that_share_as_steps_sideways_from_the_top_half_of_the_range():
+    def sideways(share):
+        cfg = dataclasses.replace(WIDE_COMMANDS, sideways_share=share, zero_speed_share=0.0)
+        commands = RandomCommands(20000, 0.01, np.random.default_rng(6), cfg)
+        commands.update(np.zeros(20000))
+        v = commands.v_to                         # fractions of the gait's range in x and y
+        return (v[:, 0] == 0) & (v[:, 2] == 0), v[:, 1]
+    pure, _ = sideways(0.0)
+    assert not pure.any()                         # without it every command turns and moves forward
+    pure, vy = sideways(0.25)
+    assert abs(pure.mean() - 0.25) < 0.015
+    assert np.abs(vy[pure]).min() >= SIDEWAYS_FLOOR and np.abs(vy[pure]).max() <= 1.0
+    assert abs(np.mean(vy[pure] > 0) - 0.5) < 0.03   # both ways alike
+    with pytest.raises(ValueError, match="sideways_share needs per-gait ranges"):
+        CommandConfig(sideways_share=0.1)             # Table 4's ranges have no v_y
+
+
 def test_the_ranges_widen_only_while_the_episodes_track_their_commands():
     commands = RandomCommands(4, 0.01, np.random.default_rng(4), WIDE_COMMANDS)
     assert commands.reach == WIDE_COMMANDS.initial_reach == 0.6
@@ -252,7 +269,7 @@ def test_command_ranges_are_checked():
     with pytest.raises(ValueError, match="scales per-gait ranges"):   # Table 4's one range has no reach
         CommandConfig(initial_reach=0.6)
     assert WIDE_COMMANDS.has_curriculum and not dataclasses.replace(WIDE_COMMANDS, initial_reach=1.0).has_curriculum
-    for share in ("zero_speed_share", "fast_share", "backward_fraction"):
+    for share in ("zero_speed_share", "fast_share", "sideways_share", "backward_fraction"):
         with pytest.raises(ValueError, match=share):
             CommandConfig(**{share: -0.1})
 

@@ -78,14 +78,15 @@ def test_velocity_scale_and_slope_reach_the_reward_and_the_provenance(tmp_path, 
 
 def test_command_shares_reach_the_commands_and_the_provenance(tmp_path, capsys):
     assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--zero-speed-share", "0.3",
-                       "--fast-share", "0.2", "--backward-fraction", "0.25", "--runs-dir", str(tmp_path)]) == 0
+                       "--fast-share", "0.2", "--sideways-share", "0.1", "--backward-fraction", "0.25",
+                       "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
     session = json.loads((run / "provenance.json").read_text())["sessions"][0]
     assert session["zero_speed_share"] == 0.3 and session["backward_fraction"] == 0.25
-    assert session["fast_share"] == 0.2
+    assert session["fast_share"] == 0.2 and session["sideways_share"] == 0.1
     commands = json.loads((run / "config.json").read_text())["env"]["commands"]
     assert commands["zero_speed_share"] == 0.3 and commands["backward_fraction"] == 0.25
-    assert commands["fast_share"] == 0.2
+    assert commands["fast_share"] == 0.2 and commands["sideways_share"] == 0.1
     assert commands["lateral_share"] == 0.5   # the recipe's otherwise
     assert train_main([*SMALL, "--iterations", "1", "--recipe", "robust", "--rough-speed-limit", "1.2",
                        "--runs-dir", str(tmp_path / "limited")]) == 0
@@ -94,11 +95,12 @@ def test_command_shares_reach_the_commands_and_the_provenance(tmp_path, capsys):
     assert json.loads((limited / "config.json").read_text())["env"]["rough_speed_limit"] == 1.2
     for args, message in ((["--rough-speed-limit", "0"], "--rough-speed-limit must be a finite speed > 0"),
                           (["--rough-speed-limit", "nan"], "--rough-speed-limit must be a finite speed > 0"),
-                          (["--recipe", "flat", "--rough-speed-limit", "1"], "--rough-speed-limit needs a terrain")):
+                          (["--recipe", "flat", "--rough-speed-limit", "1"], "--rough-speed-limit needs a terrain"),
+                          (["--recipe", "flat", "--sideways-share", "0.1"], "--sideways-share needs per-gait ranges")):
         with pytest.raises(SystemExit):
             train_main([*SMALL, "--iterations", "1", *args, "--runs-dir", str(tmp_path / "refused")])
         assert message in capsys.readouterr().err
-    for flag in ("--zero-speed-share", "--fast-share", "--backward-fraction"):
+    for flag in ("--zero-speed-share", "--fast-share", "--sideways-share", "--backward-fraction"):
         for bad in ("-0.1", "1.5", "nan"):
             with pytest.raises(SystemExit):
                 train_main([*SMALL, "--iterations", "1", flag, bad, "--runs-dir", str(tmp_path / "refused")])
