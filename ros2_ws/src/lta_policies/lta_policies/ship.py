@@ -221,9 +221,8 @@ def ship_gait(args: argparse.Namespace, config: dict, checkpoint: Path) -> int:
     from lta_policies.fig3a import NOMINAL
     from lta_policies.gait_env import GaitEnvConfig, evaluate_gait_policy
     from lta_policies.gait_observation import GAIT_OBS_DIM, load_gait_policy
-    from lta_policies.gait_rewards import GaitRewardConfig
     from lta_policies.policy_file import file_sha256
-    from lta_policies.train_gait import gait_commands, recorded_settings
+    from lta_policies.train_gait import gait_commands, gait_reward_config, recorded_settings
 
     settings = recorded_settings(config["settings"])
     name = args.name or f"pi_G_{settings['variant']}"
@@ -240,7 +239,7 @@ def ship_gait(args: argparse.Namespace, config: dict, checkpoint: Path) -> int:
         cfg = GaitEnvConfig(num_envs=args.robots, threads=args.threads, seed=123, terrain=terrain,
                             policy_ratio=settings["policy_ratio"], locomotion_policy=str(locomotion_policy),
                             commands=gait_commands(settings),
-                            randomization=NOMINAL, rewards=GaitRewardConfig(variant=settings["variant"]))
+                            randomization=NOMINAL, rewards=gait_reward_config(settings))
         evaluation[terrain] = evaluate_gait_policy(actor, cfg, args.seconds)
         print(f"[ship] {terrain}: {json.dumps(evaluation[terrain])}")
     record = {

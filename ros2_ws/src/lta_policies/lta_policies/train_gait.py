@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -50,9 +51,9 @@ ENTROPY_COEF = 0.01   # ours: the usual value for a discrete PPO head (π_L's Ga
 # steady command (session 13; docs/design.md, "π_G").
 RUN_SETTINGS = {"variant": "uni", "terrain": MIXED_TERRAIN, "policy_ratio": 5,
                 "locomotion_policy": str(SHIPPED_LOCOMOTION_POLICY), "max_speed": 2.5, "straight_share": 0.25,
-                "slow_share": 0.2}
+                "slow_share": 0.2, "contact_error_scale": GaitRewardConfig.contact_error_scale}
 # What a run recorded before a setting existed trained with.
-SETTINGS_BEFORE = {"straight_share": 0.0, "slow_share": 0.0}
+SETTINGS_BEFORE = {"straight_share": 0.0, "slow_share": 0.0, "contact_error_scale": 1.0}
 
 
 def recorded_settings(saved: dict) -> dict:
@@ -64,6 +65,11 @@ def gait_commands(settings: dict) -> GaitCommandConfig:
     """π_G's command sampler for a run's settings (training and ship's check alike)."""
     return GaitCommandConfig(vx_range=(0.0, settings["max_speed"]), straight_share=settings["straight_share"],
                              slow_share=settings["slow_share"])
+
+
+def gait_reward_config(settings: dict) -> GaitRewardConfig:
+    """r_G for a run's settings (training and ship's check alike)."""
+    return GaitRewardConfig(variant=settings["variant"], contact_error_scale=settings["contact_error_scale"])
 
 
 def make_gait_runner(env: GaitEnv, *, steps: int, log_dir: str | None, device: str, save_interval: int = 50,
@@ -106,6 +112,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--slow-share", type=float,
                         help="share of commands with v_x ~ U(0, 0.5) m/s, where stand and a moving gait meet "
                              "(default: 0.2)")
+    parser.add_argument("--contact-error-scale", type=float, metavar="S",
+                        help="r_G reads the contact error as ψ(c_err / S); c_err lies in 0-0.25, where ψ at S = 1 "
+                             "moves by under 0.06 (default: "
+                             f"{GaitRewardConfig.contact_error_scale:g}, or the resumed run's)")
     parser.add_argument("--envs", type=int, default=256, help="parallel robots (default: 256)")
     parser.add_argument("--steps", type=int, default=24, help="π_G steps per env per iteration (default: 24)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
@@ -156,6 +166,9 @@ def main(argv: list[str] | None = None) -> int:
         value = getattr(args, option)
         if value is not None and not 0.0 <= value <= 1.0:
             parser.error(f"--{option.replace('_', '-')} must lie in [0, 1], got {value:g}")
+    if args.contact_error_scale is not None and not (math.isfinite(args.contact_error_scale)
+                                                     and args.contact_error_scale > 0):
+        parser.error(f"--contact-error-scale must be a finite number > 0, got {args.contact_error_scale:g}")
     if not args.learning_rate > 0:
         parser.error(f"--learning-rate must be > 0, got {args.learning_rate:g}")
     if args.device.startswith("cuda") and not torch.cuda.is_available():
@@ -181,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
         terrain=settings["terrain"], policy_ratio=settings["policy_ratio"],
         locomotion_policy=str(locomotion_policy),
         commands=gait_commands(settings),
-        rewards=GaitRewardConfig(variant=settings["variant"]))
+        rewards=gait_reward_config(settings))
     try:
         env = GaitEnv(env_cfg)
     except ValueError as error:   # a π_L file that cannot serve, in one line

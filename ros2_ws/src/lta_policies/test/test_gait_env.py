@@ -188,18 +188,40 @@ def test_a_run_recorded_before_straight_commands_resumes_and_ships_without_them(
     assert train_main([*SMALL, "--iterations", "1", "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
     config = json.loads((run / "config.json").read_text())
-    del config["settings"]["straight_share"], config["settings"]["slow_share"]
+    del config["settings"]["straight_share"], config["settings"]["slow_share"], config["settings"]["contact_error_scale"]
     (run / "config.json").write_text(json.dumps(config))
     with pytest.raises(SystemExit):   # it trained with none: asking for some is asking for another run
         train_main([*SMALL, "--iterations", "2", "--straight-share", "0.25", "--resume", str(run)])
     assert train_main([*SMALL, "--iterations", "2", "--resume", str(run)]) == 0
-    commands = json.loads((run / "config.json").read_text())["env"]["commands"]
-    assert commands["straight_share"] == 0.0 and commands["slow_share"] == 0.0
+    resumed = json.loads((run / "config.json").read_text())["env"]
+    assert resumed["commands"]["straight_share"] == 0.0 and resumed["commands"]["slow_share"] == 0.0
+    assert resumed["rewards"]["contact_error_scale"] == 1.0
 
     from lta_policies.ship import main as ship_main
 
     assert ship_main([str(run), "--out-dir", str(tmp_path / "shipped"), "--seconds", "0.1", "--robots", "2",
                       "--threads", "1"]) == 0
+
+
+def test_a_contact_error_scale_reaches_r_G_and_the_record_and_stays_with_its_run(tmp_path, capsys):
+    assert train_main([*SMALL, "--variant", "cerr", "--contact-error-scale", "0.1", "--iterations", "1",
+                       "--runs-dir", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    config = json.loads((run / "config.json").read_text())
+    assert config["settings"]["contact_error_scale"] == 0.1 and config["env"]["rewards"]["contact_error_scale"] == 0.1
+    with pytest.raises(SystemExit):   # a run goes on with its own reward
+        train_main([*SMALL, "--contact-error-scale", "0.2", "--iterations", "2", "--resume", str(run)])
+    assert "trains with contact_error_scale = 0.1, not 0.2" in capsys.readouterr().err
+    from lta_policies.ship import main as ship_main
+
+    out_dir = tmp_path / "shipped"
+    assert ship_main([str(run), "--out-dir", str(out_dir), "--seconds", "0.1", "--robots", "2", "--threads", "1"]) == 0
+    assert json.loads((out_dir / "pi_G_cerr.json").read_text())["settings"]["contact_error_scale"] == 0.1
+    for bad in ("0", "-1", "nan", "inf"):
+        with pytest.raises(SystemExit):
+            train_main([*SMALL, "--contact-error-scale", bad, "--runs-dir", str(tmp_path / "refused")])
+        assert "--contact-error-scale must be a finite number > 0" in capsys.readouterr().err
+    assert not (tmp_path / "refused").exists()
 
 
 @pytest.mark.parametrize("option", ["--straight-share", "--slow-share"])
