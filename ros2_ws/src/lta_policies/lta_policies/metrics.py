@@ -106,8 +106,8 @@ class ExternalWork:
 
 class TickMetrics:
     """The four metrics of each control tick for N robots, from the training env's step record
-    (``env.StepRecord``: sensor, truth, reference, v_cmd): CoT (NaN at a zero command), its power, τ_%,
-    contact error and W_ext over the running gait cycle, which restarts when the leading leg's
+    (``env.StepRecord``: sensor, truth, reference, v_cmd): CoT (NaN at a zero command), its power P,
+    τ_%, contact error and W_ext over the running gait cycle, which restarts when the leading leg's
     phase wraps, and on every tick of a settled stand: stand has no cycle (its clock holds), so
     a robot that stopped would otherwise carry its deceleration in W_ext for as long as it stands.
     ``last_phase`` (N,): that phase before the first tick."""
@@ -130,6 +130,7 @@ class TickMetrics:
         self.last_phase = ref.phase[:, 0].copy()
         with np.errstate(invalid="ignore", divide="ignore"):
             cot = cost_of_transport(sensor.tau, sensor.q_dot, step.v_cmd)
-        return {"cot": cot, "power": power(sensor.tau, sensor.q_dot), "torque_saturation": torque_saturation(sensor.tau),
+        return {"cot": cot, "power": power(sensor.tau, sensor.q_dot),
+                "torque_saturation": torque_saturation(sensor.tau),
                 "contact_error": contact_error(truth.foot_contact, ref.contact_ref),
                 "external_work": self.work.update(kinetic, potential, restart)}

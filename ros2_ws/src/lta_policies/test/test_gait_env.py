@@ -188,7 +188,8 @@ def test_a_run_recorded_before_straight_commands_resumes_and_ships_without_them(
     assert train_main([*SMALL, "--iterations", "1", "--runs-dir", str(tmp_path)]) == 0
     (run,) = tmp_path.iterdir()
     config = json.loads((run / "config.json").read_text())
-    del config["settings"]["straight_share"], config["settings"]["slow_share"], config["settings"]["contact_error_scale"]
+    for setting in ("straight_share", "slow_share", "contact_error_scale"):
+        del config["settings"][setting]
     (run / "config.json").write_text(json.dumps(config))
     with pytest.raises(SystemExit):   # it trained with none: asking for some is asking for another run
         train_main([*SMALL, "--iterations", "2", "--straight-share", "0.25", "--resume", str(run)])

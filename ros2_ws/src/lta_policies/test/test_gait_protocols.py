@@ -199,7 +199,7 @@ def test_fig4_end_to_end_with_a_speed_rule_pi_G(tmp_path, no_shipped_pi_g, capsy
     # the bin from 1 m/s has no tick.
     slow, middle, fast = r["cot_by_speed"]
     assert slow > middle > 0 and fast is None
-    # P is CoT's numerator on every tick: standing at the start included, so its slow bin is no CoT.
+    # P, CoT's numerator, counts every tick, the standing start included.
     assert 0 < r["power"] < 1000 and float(rows[0]["power"]) == pytest.approx(r["power"])
     p_slow, p_middle, p_fast = r["power_by_speed"]
     assert 0 < p_slow < 1000 and 0 < p_middle < 1000 and p_fast is None
