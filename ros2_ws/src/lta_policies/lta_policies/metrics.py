@@ -33,9 +33,14 @@ def cost_of_transport(tau: np.ndarray, q_dot: np.ndarray, v_cmd: np.ndarray,
     Energy Efficiency eq.; NaN where |v_cmd| = 0 (the paper defines CoT only for |v_cmd| > 0).
     ``v_cmd`` is (N, 2) or (N, 3) [v_x, v_y(, ω_z)]; only the linear part sets the speed.
     """
+    return cost_of_transport_from_power(power(tau, q_dot), v_cmd, mass)
+
+
+def cost_of_transport_from_power(p: np.ndarray, v_cmd: np.ndarray, mass: float = constants.TOTAL_MASS) -> np.ndarray:
+    """CoT = P / (m g |v_cmd|) from an already computed P (``power``); NaN where |v_cmd| = 0."""
     speed = np.linalg.norm(v_cmd[..., :2], axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(speed > 0, power(tau, q_dot) / (mass * constants.GRAVITY * speed), np.nan)
+        return np.where(speed > 0, p / (mass * constants.GRAVITY * speed), np.nan)
 
 
 def torque_saturation(tau: np.ndarray, tau_limit: np.ndarray = constants.TORQUE_LIMIT) -> np.ndarray:
@@ -129,8 +134,9 @@ class TickMetrics:
         restart = (ref.phase[:, 0] < self.last_phase) | ((ref.gait == STAND) & ~ref.in_transition)
         self.last_phase = ref.phase[:, 0].copy()
         with np.errstate(invalid="ignore", divide="ignore"):
-            cot = cost_of_transport(sensor.tau, sensor.q_dot, step.v_cmd)
-        return {"cot": cot, "power": power(sensor.tau, sensor.q_dot),
+            p = power(sensor.tau, sensor.q_dot)
+            cot = cost_of_transport_from_power(p, step.v_cmd)   # P once: CoT is P / (m g |v_cmd|)
+        return {"cot": cot, "power": p,
                 "torque_saturation": torque_saturation(sensor.tau),
                 "contact_error": contact_error(truth.foot_contact, ref.contact_ref),
                 "external_work": self.work.update(kinetic, potential, restart)}
